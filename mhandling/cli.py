@@ -300,15 +300,28 @@ def run(
     json_out: Annotated[
         Path | None, typer.Option("--json", help="Where to write the run report JSON.")
     ] = None,
+    fail: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--fail",
+            help="Inject a failure, e.g. 'ee=M1,after=3' or 'object=object2,probability=0.5,"
+            "times=0' (keys ee, object, arc, after [s], probability, times; 0 = no limit). "
+            "Repeatable.",
+        ),
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of motion planning and failures.")] = 0,
 ) -> None:
-    """Plan with the kinematic check, execute the plan in MuJoCo and report the run; exit 0
-    when every object is delivered, 1 otherwise."""
+    """Plan with the kinematic check, execute the plan in MuJoCo (replanning after failed
+    motions) and report the run; exit 0 when every object is delivered, 1 otherwise."""
+    from mhandling.sim.failures import parse_rule
+
+    failures = tuple(parse_rule(f) for f in fail or ())
     from mhandling.sim.render import ensure_gl
 
     ensure_gl()
     from mhandling.sim.run import run_command
 
-    status = run_command(input, mode, video, json_out, console)
+    status = run_command(input, mode, video, json_out, console, failures=failures, seed=seed)
     if status:
         raise typer.Exit(status)
 

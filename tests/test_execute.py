@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from typing import Any
 
 import pytest
 
@@ -20,10 +21,10 @@ def _scenario() -> Scenario:
     return load_scenario(bundled_scenarios()["two_arms_two_mobiles"])
 
 
-def _run(scenario: Scenario) -> RunReport:
+def _run(scenario: Scenario, **kwargs: Any) -> RunReport:
     plan, scene, _ = plan_with_kinematics(scenario)
     assert not plan.skipped
-    report = execute_kinematic(scene, plan)
+    report = execute_kinematic(scene, plan, **kwargs)
     assert report.planned_occupation.keys() == report.executed_occupation.keys()
     return report
 
@@ -43,10 +44,10 @@ def _check_complete(report: RunReport) -> None:
 def test_a_motion_failure_ends_the_objects_handling(monkeypatch: pytest.MonkeyPatch) -> None:
     # alone in the queue, object1 is sent by M1 to the right exchange area, where M2 stays
     # parked at its home; with no room searched for M2 to give way, the base motion cannot be
-    # planned and nothing is replanned
+    # planned and, with replanning off, the object's handling ends there
     monkeypatch.setattr(execute, "PARK_RANGE", 0.05)
     sc = _scenario()
-    report = _run(dataclasses.replace(sc, objects=sc.objects[:1]))
+    report = _run(dataclasses.replace(sc, objects=sc.objects[:1]), replan=False)
     assert report.delivered == ()
     assert report.undelivered == ("object1",)
     assert report.parking == ()

@@ -1,7 +1,11 @@
-"""Kinematic execution of a plan in MuJoCo (the paper's kinematic simulation, section V).
+"""Execution of plans in MuJoCo (the paper's section V) with replanning (its Algorithm 2).
 
-:func:`execute_kinematic` runs the merged command sequence χ of a plan against a clock of step
-``dt``:
+:class:`Executor` runs the merged command sequence χ of a plan (:meth:`Executor.execute`, and
+:func:`execute_kinematic` for short), or single steps started one by one
+(:meth:`Executor.start_step`, what a Gymnasium environment does), against a clock of step
+``dt``. What the scene does at every control step is up to its *world*
+(:mod:`mhandling.sim.world`): the kinematic world sets the joints, a physics world drives
+actuators.
 
 * Each end-effector runs its own actions one after the other, in the order of the commands.
   A command's actions start once every earlier command has started and the end-effectors it
@@ -55,9 +59,23 @@ every workspace another end-effector is heading to (running or queued actions), 
 which both motions, the idle robot's there and the waiting robot's to its goal, can be
 planned. No pose found: the waiting robot's move fails as below.
 
-Failures: a :class:`~mhandling.sim.motion.MotionError` while planning a move ends that object's
-handling: its remaining actions are skipped (they take no time) and the report lists it as
-undelivered with its last pose. There is no replanning yet.
+Failures and replanning (Algorithm 2). A motion fails when it cannot be planned
+(:class:`~mhandling.sim.motion.MotionError`) or when an injected failure says so
+(:mod:`mhandling.sim.failures`). The executor then lets the running actions end (no new one
+starts meanwhile: the line stops), takes every undelivered object's current state (the holder
+it is in, its grasp, the workspace where that holder last arrived; end-effectors start from the
+workspace they last went to) and plans again from there, with the failed arc removed from the
+failed object's graph (and every arc of an end-effector that is out of order, an injected
+failure without limit):
+
+* *local*: the failed object on the end-effectors of its remaining path only, other grasps
+  allowed; the other objects keep their remaining paths, re-timed;
+* *global*, when the local replan finds no path: every undelivered object on its whole graph.
+
+Both use the time-varying planner with the kinematic check of every arc, and the new plan's
+commands replace the remaining ones. An object that even the global replan cannot take to its
+goal is reported undelivered with its last pose and the reasons. With ``replan=False`` a failure
+ends the failed object's handling at once (its remaining actions are skipped).
 
 Times in seconds, lengths in metres, angles in radians unless said otherwise.
 """
@@ -66,14 +84,18 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, replace
+from typing import Protocol
 
 import mujoco
 import numpy as np
 
-from mhandling.plan import Action, ActionType, Plan, Step, holds_of
-from mhandling.sim.cartesian import Pose, StepConversion, convert_step, goal_pose
+from mhandling.domain import Arc, Domain, ObjectSpec, State
+from mhandling.errors import MhandlingError
+from mhandling.plan import Action, ActionType, Command, Plan, Step, holds_of
+from mhandling.sim.cartesian import Pose, StepConversion, convert_step, domain_of, goal_pose
+from mhandling.sim.failures import FailureInjector, FailureRule
 from mhandling.sim.motion import (
     BASE_HEADROOM,
     JointPath,
@@ -86,6 +108,7 @@ from mhandling.sim.motion import (
     time_parameterize,
 )
 from mhandling.sim.scene import Scene, geom_entity
+from mhandling.sim.world import Holder, KinematicWorld
 
 #: contacts deeper than this [m] are collisions
 PENETRATION = 5e-3
@@ -97,6 +120,10 @@ ROT_TOLERANCE = math.radians(5.0)
 SAME_Q = 1e-4
 #: handling time [s] of a grasp or ungrasp whose arc has no duration
 DEFAULT_HANDLING = 1.0
+#: how far [m] an arm draws its gripper back along its approach after releasing an object
+RETREAT = 0.08
+#: replans per run at most (each removes at least one arc, so this only bounds the work)
+MAX_REPLANS = 50
 
 #: distance [m] a parked mobile robot keeps from the goal footprint of the robot it gives way to
 #: and from the workspaces other end-effectors are heading to
@@ -110,6 +137,27 @@ PARK_DIRECTIONS = 16
 
 #: ``(object, start, end)`` [s]; ``end`` is ``inf`` for an object's goal holder
 Interval = tuple[str, float, float]
+
+
+class World(Protocol):
+    """What the executor needs of a world (:class:`~mhandling.sim.world.KinematicWorld`)."""
+
+    mode: str
+    data: mujoco.MjData
+    holders: dict[str, Holder]
+
+    def object_pose(self, obj: str) -> Pose: ...
+    def holder_of(self, obj: str) -> str | None: ...
+    def joint_positions(self, qadr: tuple[int, ...]) -> np.ndarray: ...
+    def attach(self, obj: str, ee: str, pose: Pose) -> None: ...
+    def set_joints(self, qadr: tuple[int, ...], q: np.ndarray, qdot: np.ndarray) -> None: ...
+    def step(self, dt: float) -> None: ...
+    def forward(self) -> None: ...
+
+
+class ExecutionError(MhandlingError):
+    """A step cannot be started (its end-effectors are busy, or it does not leave the object's
+    current state)."""
 
 
 @dataclass(frozen=True)
@@ -164,8 +212,64 @@ class ParkingMove:
 
 
 @dataclass(frozen=True)
+class Replan:
+    """One replanning after a failed motion (Algorithm 2).
+
+    Attributes:
+        t: When it was done [s] (after the running actions ended).
+        kind: ``"local"`` or ``"global"``.
+        object: The object whose motion failed.
+        cause: The failure.
+        ok: Whether it found a path for the failed object.
+        objects: The objects it planned.
+        makespan: The new plan's makespan from ``t`` [s].
+        reason: Why it found no path ("" when it did).
+    """
+
+    t: float
+    kind: str
+    object: str
+    cause: str
+    ok: bool
+    objects: tuple[str, ...]
+    makespan: float
+    reason: str = ""
+
+    def __str__(self) -> str:
+        what = "found a path" if self.ok else f"found no path: {self.reason}"
+        return f"{self.kind} replan for {self.object} at {self.t:.2f} s {what} ({self.cause})"
+
+
+@dataclass(frozen=True)
+class ExecutedAction:
+    """An action as executed: when it started and ended [s], whether it was skipped."""
+
+    action: Action
+    start: float
+    end: float
+    skipped: bool = False
+
+
+@dataclass(frozen=True)
+class StepDone:
+    """A step started with :meth:`Executor.start_step` that has ended.
+
+    Attributes:
+        object: The object.
+        step: The step with its executed start and end [s].
+        ok: Whether it was carried out (False: a motion failed; the object stays where it is).
+        failure: Why not.
+    """
+
+    object: str
+    step: Step
+    ok: bool
+    failure: str = ""
+
+
+@dataclass(frozen=True)
 class RunReport:
-    """The outcome of :func:`execute_kinematic`.
+    """The outcome of an execution.
 
     Attributes:
         executed_makespan: From the start of the first command to the last delivery [s].
@@ -179,6 +283,9 @@ class RunReport:
         rot_tolerance: Orientation tolerance of delivery [rad].
         steps: Control steps simulated.
         parking: The moves of idle mobile robots out of the way, in time order.
+        replans: The replannings, in time order.
+        actions: Every action started or skipped, in the order it started.
+        mode: The world's mode (``kinematic`` or ``physics``).
     """
 
     executed_makespan: float
@@ -192,6 +299,9 @@ class RunReport:
     rot_tolerance: float = ROT_TOLERANCE
     steps: int = 0
     parking: tuple[ParkingMove, ...] = ()
+    replans: tuple[Replan, ...] = ()
+    actions: tuple[ExecutedAction, ...] = ()
+    mode: str = "kinematic"
 
 
 # --------------------------------------------------------------------------- internals
@@ -209,92 +319,402 @@ class _Task:
     qadr: tuple[int, ...] = ()
     skipped: bool = False
     parking: bool = False  #: an idle mobile robot's move out of the way (no plan action)
+    direct: bool = False  #: part of a step started with start_step
+    delay: float = 0.0  #: the trajectory starts this long [s] after the task (a retreat)
 
     @property
     def end(self) -> float:
         return self.start + self.duration
 
 
-@dataclass
-class _Holder:
-    """Where an object is attached: a site and the object's pose relative to it."""
+@dataclass(frozen=True)
+class _Queued:
+    """An action waiting for its end-effector; ``k`` is its step's index when known."""
 
-    ee: str
-    site: int
-    rel_pos: np.ndarray
-    rel_mat: np.ndarray
+    action: Action
+    k: int | None = None
 
 
 @dataclass
-class _Run:
-    scene: Scene
-    plan: Plan
-    data: mujoco.MjData
-    seed: int
-    convs: dict[tuple[str, int], StepConversion] = field(default_factory=dict)
-    holders: dict[str, _Holder] = field(default_factory=dict)
-    failed: dict[str, str] = field(default_factory=dict)
-    cursor: dict[str, int] = field(default_factory=dict)
-    done_transfer: set[tuple[str, int]] = field(default_factory=set)
-    transfer_times: dict[tuple[str, int], list[float]] = field(default_factory=dict)
-    last_end: dict[str, float] = field(default_factory=dict)
-    moving: set[str] = field(default_factory=set)  #: end-effectors with a move in progress
-    running: dict[str, _Task] = field(default_factory=dict)
-    queues: dict[str, deque[Action]] = field(default_factory=dict)
-    parking: list[ParkingMove] = field(default_factory=list)
-    say: Callable[[float, str], None] | None = None
+class _Failure:
+    """A failed motion waiting for the running actions to end before replanning."""
 
-    # ---- geometry helpers
+    object: str
+    step: Step
+    reason: str
+    rule: FailureRule | None
 
-    def qadr(self, joints: tuple[str, ...]) -> tuple[int, ...]:
+
+def _base(ee: str) -> list[str]:
+    from mhandling.sim import names
+
+    return names.base_joints(ee)
+
+
+def _intervals(holds: list) -> dict[str, list[Interval]]:
+    out: dict[str, list[Interval]] = {}
+    for h in holds:
+        out.setdefault(h.ee, []).append((h.object, float(h.start), float(h.end)))
+    return out
+
+
+def step_actions(domain: Domain, obj: str, step: Step) -> tuple[Command, ...]:
+    """The commands that carry out one step alone: for a grasp transition, the approach (a move
+    of each movable participant to the workspace) then the transfer (grasp and ungrasp); for a
+    displacement, the loaded move."""
+    ees = domain.ee_by_name
+    ws = step.source.workspace
+    if not step.is_transition:
+        move = Action(ActionType.MOVE, step.source.ee, obj, step.target.workspace, loaded=True)
+        return (Command(0, step.start, (move,)),)
+    giver, taker = step.source.ee, step.target.ee
+    approach = []
+    if ees[taker].movable:
+        approach.append(Action(ActionType.MOVE, taker, obj, ws))
+    if ees[giver].movable:
+        approach.append(Action(ActionType.MOVE, giver, obj, ws, loaded=True))
+    transfer = (
+        Action(ActionType.GRASP, taker, obj, ws, step.start, step.end),
+        Action(ActionType.UNGRASP, giver, obj, ws, step.start, step.end),
+    )
+    out = [Command(0, step.start, tuple(approach))] if approach else []
+    return (*out, Command(len(out), step.start, transfer))
+
+
+# --------------------------------------------------------------------------- the executor
+
+
+class Executor:
+    """Executes commands or single steps in a scene (see the module docstring).
+
+    Args:
+        scene: The scene.
+        dt: Control step [s].
+        seed: Seed of the motion planners and of injected failures.
+        world: How the scene's state changes (default: a :class:`KinematicWorld` at home).
+        failures: Failure rules to inject.
+        replan: Replan after a failed motion (plans executed with :meth:`execute` only).
+        planner: The time-varying planner used to replan.
+        checker: The arc checker used to replan (default: the kinematic check of the scene).
+        progress: Called as ``progress(t, text)`` when an action starts, is skipped or fails,
+            a robot gives way, a collision is seen, a replan is made.
+        on_step: Called as ``on_step(t, data)`` at ``t = 0`` and after every control step with
+            positions computed (to record a video); it must not change ``data``.
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        *,
+        dt: float = 0.02,
+        seed: int = 0,
+        world: World | None = None,
+        failures: Iterable[FailureRule] = (),
+        replan: bool = True,
+        planner: str = "sipp",
+        checker: Callable | None = None,
+        progress: Callable[[float, str], None] | None = None,
+        on_step: Callable[[float, mujoco.MjData], None] | None = None,
+    ) -> None:
+        self.scene = scene
+        self.dt = dt
+        self.seed = seed
+        self.world: World = (
+            world if world is not None else KinematicWorld(scene, scene.data_at_home())
+        )
+        self.injector = FailureInjector(failures, seed)
+        self.replanning = replan
+        self.planner = planner
+        self._checker = checker
+        self.progress = progress
+        self.on_step = on_step
+        self.domain = domain_of(scene.scenario)
+        self.t = 0.0
+        self.nsteps = 0
+        # where things are, in the planner's terms
+        self.state: dict[str, State] = {o.name: o.initial for o in self.domain.objects}
+        self.ee_ws: dict[str, str | None] = {e.name: e.home for e in self.domain.end_effectors}
+        # the steps being executed, per object, and how far each is
+        self.steps: dict[str, list[Step]] = {}
+        self.progress_k: dict[str, int] = {}
+        self.cursor: dict[str, int] = {}
+        self.convs: dict[tuple[str, int], StepConversion] = {}
+        self.done_transfer: set[tuple[str, int]] = set()
+        self.transfer_times: dict[tuple[str, int], list[float]] = {}
+        self.executed: dict[str, list[Step]] = {}
+        self.last_end: dict[str, float] = {}
+        self.failed: dict[str, str] = {}
+        # what runs and what waits
+        self.streams: list[deque[tuple[_Queued, ...]]] = []
+        self.queues: dict[str, deque[_Queued]] = {ee: deque() for ee in scene.end_effectors}
+        self.running: dict[str, _Task] = {}
+        self.moving: set[str] = set()
+        self.pending: _Failure | None = None
+        self.removed: dict[str, set[tuple[State, State]]] = {}
+        self.broken: set[str] = set()
+        self.finished: list[StepDone] = []
+        self.history: dict[str, list[str]] = {}  #: per object, its failed motions
+        # the record
+        self.parking: list[ParkingMove] = []
+        self.replans: list[Replan] = []
+        self.actions: list[ExecutedAction] = []
+        self.collisions: dict[tuple[str, str], str] = {}
+        self.plan: Plan | None = None
+        entries = {o.name: o for o in scene.scenario.objects}
+        for obj in scene.objects:
+            self.world.attach(obj, entries[obj].initial.ee, self.world.object_pose(obj))
+        self.world.forward()
+        if on_step is not None:
+            on_step(0.0, self.world.data)
+
+    # ---- public
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self.world.data
+
+    def execute(self, plan: Plan) -> RunReport:
+        """Run ``plan``'s commands to the end and report (the object of ``plan.commands``)."""
+        self.plan = plan
+        for op in plan.planned:
+            self.steps[op.name] = list(op.steps)
+            self.progress_k[op.name] = 0
+        self.streams.append(deque(tuple(_Queued(a) for a in c.actions) for c in plan.commands))
+        horizon = 10.0 * max(plan.makespan, 1.0) + 600.0
+        while self._settle():
+            if self.t > horizon:
+                for task in self.running.values():
+                    if not task.parking:
+                        self.failed.setdefault(task.action.object, f"{task.action} did not end")
+                break
+            self._advance()
+        return self.report()
+
+    def start_step(self, obj: str, step: Step) -> None:
+        """Start ``step`` of ``obj`` now: its approach moves, then its transfer (or its loaded
+        move). Its end is reported by :meth:`run_until_step_done`.
+
+        Raises:
+            ExecutionError: The step does not leave the object's current state, or an
+                end-effector it needs is busy.
+        """
+        if self.state.get(obj) != step.source:
+            raise ExecutionError(
+                f"{obj} is in state {self.state.get(obj)}, not {step.source}: cannot start "
+                f"{step.source} -> {step.target}"
+            )
+        cmds = step_actions(self.domain, obj, step)
+        busy = sorted({a.ee for c in cmds for a in c.actions} & self._busy())
+        if busy:
+            raise ExecutionError(f"{obj}: {', '.join(busy)} busy at {self.t:.2f} s")
+        steps = self.steps.setdefault(obj, [])
+        k = len(steps)
+        steps.append(replace(step, start=self.t, end=self.t + (step.end - step.start)))
+        self.progress_k[obj] = k
+        self.streams.append(deque(tuple(_Queued(a, k) for a in c.actions) for c in cmds))
+        self._settle_instant()
+
+    def run_until_step_done(self, until: float = math.inf) -> list[StepDone]:
+        """Simulate until at least one started step has ended (or nothing runs, or ``until``
+        [s]); return the steps that ended, in the order they did."""
+        while not self.finished and (self.running or self._waiting()) and self.t < until:
+            self._advance()
+            self._settle_instant()
+        out, self.finished = self.finished, []
+        return out
+
+    def report(self) -> RunReport:
+        """The run's report as it stands."""
+        self.world.forward()  # poses as the last releases left them (a release only sets qpos)
+        scene = self.scene
+        results: dict[str, ObjectResult] = {}
+        planned: list = []
+        executed: list = []
+        names = [o.name for o in self.plan.planned] if self.plan is not None else list(self.steps)
+        for name in names:
+            initial = self.domain.object(name).initial.ee
+            if self.plan is not None:
+                planned += holds_of(initial, name, self.plan.object(name).steps)
+            executed += holds_of(initial, name, self.executed.get(name, []))
+            pose = self.world.object_pose(name)
+            goal = goal_pose(scene, name)
+            dp, da = pose.distance_to(goal), pose.angle_to(goal)
+            complete = name not in self.failed and self.state[name] == self.domain.object(name).goal
+            ok = complete and dp <= POS_TOLERANCE and da <= ROT_TOLERANCE
+            failure = self.failed.get(name, "")
+            if complete and not ok:
+                failure = f"off its goal by {dp * 1000:.1f} mm, {math.degrees(da):.1f} deg"
+            elif not complete and not failure:
+                failure = f"not at its goal (in {self.state[name]})"
+            results[name] = ObjectResult(
+                name, ok, pose, dp, da, self.last_end.get(name) if complete else None, failure
+            )
+        delivered = tuple(n for n, r in results.items() if r.delivered)
+        undelivered = tuple(n for n, r in results.items() if not r.delivered)
+        times = [r.delivered_at for r in results.values() if r.delivered_at is not None]
+        pl, ex = _intervals(planned), _intervals(executed)
+        return RunReport(
+            executed_makespan=max(times, default=0.0),
+            objects=results,
+            planned_occupation={ee: tuple(pl.get(ee, ())) for ee in scene.end_effectors},
+            executed_occupation={ee: tuple(ex.get(ee, ())) for ee in scene.end_effectors},
+            collisions=tuple(self.collisions.values()),
+            delivered=delivered,
+            undelivered=undelivered,
+            steps=self.nsteps,
+            parking=tuple(self.parking),
+            replans=tuple(self.replans),
+            actions=tuple(self.actions),
+            mode=self.world.mode,
+        )
+
+    def busy_until(self, ee: str) -> float:
+        """When ``ee``'s running action ends [s] (now when it is free; queued ones not
+        counted)."""
+        task = self.running.get(ee)
+        return self.t if task is None else task.end
+
+    # ---- the loop
+
+    def _say(self, text: str) -> None:
+        if self.progress is not None:
+            self.progress(self.t, text)
+
+    def _busy(self) -> set[str]:
+        return (
+            set(self.running)
+            | {ee for ee, q in self.queues.items() if q}
+            | {a.action.ee for s in self.streams for c in s for a in c}
+        )
+
+    def _waiting(self) -> bool:
+        return any(self.queues.values()) or any(self.streams) or self.pending is not None
+
+    def _settle(self) -> bool:
+        """Settle this instant; whether anything is left to do."""
+        self._settle_instant()
+        return bool(self.running) or self._waiting()
+
+    def _settle_instant(self) -> None:
+        """Finish what is done, replan, dispatch and start what may start, until nothing
+        changes at this instant."""
+        changed = True
+        while changed:
+            changed = False
+            for ee, task in list(self.running.items()):
+                if task.end <= self.t + 1e-9:
+                    del self.running[ee]
+                    self._finish(task)
+                    changed = True
+            if self.pending is not None and not self.running:
+                self._replan(self.pending)
+                changed = True
+            if self.pending is None:
+                changed |= self._dispatch()
+            order = sorted(self.queues, key=lambda e: self.scene.end_effectors[e].active)
+            for ee in order:  # mobile robots and pallets first, arms after
+                q = self.queues[ee]
+                if ee in self.running or not q or self._waits(q[0]):
+                    continue
+                if self.pending is not None and not self._completes_transfer(q[0]):
+                    continue
+                item = q.popleft()
+                task = self._start(item)
+                self.running[ee] = task
+                self._say(f"{'skip' if task.skipped else 'start'} {item.action}")
+                changed = True
+
+    def _dispatch(self) -> bool:
+        """Move the commands whose end-effectors are all free into the queues (a stream's
+        commands in order: a command is dispatched once the earlier ones have started)."""
+        changed = False
+        for stream in self.streams:
+            while stream:
+                cmd = stream[0]
+                if any(q.action.ee in self.running or self.queues[q.action.ee] for q in cmd):
+                    break
+                for q in cmd:
+                    self.queues[q.action.ee].append(q)
+                self.moving = {q.action.ee for q in cmd if q.action.type is ActionType.MOVE} | {
+                    ee for ee, task in self.running.items() if task.traj is not None
+                }
+                stream.popleft()
+                changed = True
+        self.streams = [s for s in self.streams if s]
+        return changed
+
+    def _completes_transfer(self, item: _Queued) -> bool:
+        """Whether ``item`` is the other half of a transfer already started (it must start
+        even while a failure waits for the line to stop)."""
+        a = item.action
+        if a.type is ActionType.MOVE:
+            return False
+        k = item.k if item.k is not None else self._step_of(a, advance=False)
+        return (a.object, k) in self.transfer_times
+
+    def _advance(self) -> None:
+        """One control step: joints along their trajectories, the world steps, contacts."""
+        self.t += self.dt
+        self.nsteps += 1
+        for task in self.running.values():
+            if task.traj is not None:
+                s = self.t - task.start - task.delay
+                self.world.set_joints(task.qadr, task.traj.sample(s), task.traj.velocity(s))
+        self.world.step(self.dt)
+        if self.on_step is not None:
+            self.on_step(self.t, self.world.data)
+        self._check_contacts()
+
+    def _check_contacts(self) -> None:
+        model, data = self.scene.model, self.world.data
+        busy = {ee: task.action.object for ee, task in self.running.items()}
+        ee_names, obj_names = set(self.scene.end_effectors), set(self.scene.objects)
+        for i in range(data.ncon):
+            c = data.contact[i]
+            if c.dist >= -PENETRATION:
+                continue
+            ea, eb = geom_entity(model, c.geom1), geom_entity(model, c.geom2)
+            if ea == eb or not self._counts(ea, eb, busy, ee_names, obj_names):
+                continue
+            ga = model.geom(c.geom1).name or f"geom{c.geom1}"
+            gb = model.geom(c.geom2).name or f"geom{c.geom2}"
+            pair = (min(ga, gb), max(ga, gb))
+            if pair not in self.collisions:
+                self.collisions[pair] = (
+                    f"t={self.t:.2f} s: {pair[0]} - {pair[1]} ({-c.dist * 1000:.1f} mm)"
+                )
+                self._say(f"collision {self.collisions[pair]}")
+
+    def _counts(
+        self, ea: str, eb: str, busy: dict[str, str], ee_names: set[str], obj_names: set[str]
+    ) -> bool:
+        """Whether a contact between entities ``ea`` and ``eb`` is a collision."""
+        if ea in ee_names and eb in ee_names:
+            return True
+        holder = self.world.holder_of
+        for e, o in ((ea, eb), (eb, ea)):
+            if e in ee_names and o in obj_names:
+                return not (holder(o) == e or busy.get(e) == o)
+        if ea in obj_names and eb in obj_names:
+            active = self.scene.end_effectors
+            return any((h := holder(o)) is not None and active[h].active for o in (ea, eb))
+        return False
+
+    # ---- steps and actions
+
+    def _qadr(self, joints: tuple[str, ...]) -> tuple[int, ...]:
         m = self.scene.model
         return tuple(int(m.jnt_qposadr[m.joint(j).id]) for j in joints)
 
-    def obj_qadr(self, obj: str) -> int:
-        m = self.scene.model
-        return int(m.jnt_qposadr[m.joint(self.scene.objects[obj].joint).id])
-
-    def obj_pose(self, obj: str) -> Pose:
-        b = self.scene.model.body(self.scene.objects[obj].body).id
-        return Pose.of(self.data.xpos[b], self.data.xquat[b])
-
-    def site_frame(self, site: int) -> tuple[np.ndarray, np.ndarray]:
-        return self.data.site_xpos[site].copy(), self.data.site_xmat[site].reshape(3, 3).copy()
-
-    def attach(self, obj: str, ee: str, pose: Pose) -> None:
-        """Attach ``obj`` at ``pose`` to ``ee``'s holding site (positions up to date)."""
-        site = self.scene.model.site(self.scene.end_effectors[ee].hold_site).id
-        p, r = self.site_frame(site)
-        self.holders[obj] = _Holder(ee, site, r.T @ (pose.pos - p), r.T @ pose.matrix)
-        self.place(obj, pose)
-
-    def place(self, obj: str, pose: Pose) -> None:
-        a = self.obj_qadr(obj)
-        self.data.qpos[a : a + 3] = pose.pos
-        self.data.qpos[a + 3 : a + 7] = pose.quaternion
-
-    def follow(self) -> None:
-        """Put every attached object where its holder's site is (after ``mj_kinematics``)."""
-        for obj, h in self.holders.items():
-            p, r = self.site_frame(h.site)
-            self.place(obj, Pose.of(p + r @ h.rel_pos, r @ h.rel_mat))
-
-    def forward(self) -> None:
-        mujoco.mj_kinematics(self.scene.model, self.data)
-        self.follow()
-        mujoco.mj_forward(self.scene.model, self.data)
-
-    # ---- plan helpers
-
-    def conv(self, obj: str, k: int) -> StepConversion:
+    def _conv(self, obj: str, k: int) -> StepConversion:
         key = (obj, k)
         if key not in self.convs:
-            self.convs[key] = convert_step(self.scene, obj, self.plan.object(obj).steps[k])
+            self.convs[key] = convert_step(self.scene, obj, self.steps[obj][k])
         return self.convs[key]
 
-    def step_of(self, a: Action) -> int:
-        """The index of the step of ``a.object``'s plan that action ``a`` leads to."""
-        steps = self.plan.object(a.object).steps
+    def _step_of(self, a: Action, *, advance: bool = True) -> int:
+        """The index of the step of ``a.object``'s steps that action ``a`` leads to."""
+        steps = self.steps[a.object]
         start = self.cursor.get(a.object, 0)
         for k in range(start, len(steps)):
             s = steps[k]
@@ -315,47 +735,138 @@ class _Run:
                     and (nxt is None or not nxt.is_transition or nxt.source.ee != a.ee)
                 )
             if ok:
-                self.cursor[a.object] = k
+                if advance:
+                    self.cursor[a.object] = k
                 return k
         raise MotionError(a.ee, f"no step of {a.object}'s plan matches the action '{a}'")
 
-    # ---- actions
-
-    def waits(self, a: Action) -> bool:
-        """Whether arm move ``a`` must wait for its transfer partner (a mobile robot or a
-        pallet) to finish its move into place."""
-        if a.type is not ActionType.MOVE or a.object in self.failed:
+    def _waits(self, item: _Queued) -> bool:
+        """Whether ``item`` must wait: for the end of its object's previous transfer (the
+        giver's retreat included), or, an arm's move, for its transfer partner (a mobile robot
+        or a pallet) to finish its move into place."""
+        a = item.action
+        if a.object in self.failed:
+            return False
+        try:
+            k = item.k if item.k is not None else self._step_of(a, advance=False)
+        except MotionError:
+            return False
+        for task in self.running.values():
+            b = task.action
+            if b.object == a.object and b.type is not ActionType.MOVE and task.step_index != k:
+                return True
+        if a.type is not ActionType.MOVE:
             return False
         if not self.scene.end_effectors[a.ee].active:
             return False
-        try:
-            k = self.step_of(a)
-        except MotionError:
-            return False
-        step = self.plan.object(a.object).steps[k]
+        step = self.steps[a.object][k]
         if not step.is_transition:
             return False
         partner = step.target.ee if step.source.ee == a.ee else step.source.ee
-        task = self.running.get(partner)
-        return task is not None and task.action.type is ActionType.MOVE and task.traj is not None
+        other = self.running.get(partner)
+        return other is not None and other.action.type is ActionType.MOVE and other.traj is not None
 
-    def start_task(self, a: Action, t: float) -> _Task:
+    def _start(self, item: _Queued) -> _Task:
+        a, t = item.action, self.t
         if a.object in self.failed:
-            return _Task(a, -1, t, 0.0, skipped=True)
+            return self._skipped(item)
+        k = -1
         try:
-            k = self.step_of(a)
-            step = self.plan.object(a.object).steps[k]
+            k = item.k if item.k is not None else self._step_of(a)
+            step = self.steps[a.object][k]
             if a.type is not ActionType.MOVE:
                 dur = step.end - step.start
+                dur = dur if dur > 0 else DEFAULT_HANDLING
                 self.transfer_times.setdefault((a.object, k), []).append(t)
-                return _Task(a, k, t, dur if dur > 0 else DEFAULT_HANDLING)
-            return self.start_move(a, k, step, t)
+                task = _Task(a, k, t, dur, direct=item.k is not None)
+                if a.type is ActionType.UNGRASP and self.scene.end_effectors[a.ee].active:
+                    self._add_retreat(task)
+                return task
+            rule = self.injector.check(a, step, t)
+            if rule is not None:
+                self._fail(item, k, f"injected failure ({rule})", rule)
+                return self._skipped(item)
+            task = self._start_move(a, k, step, t)
+            task.direct = item.k is not None
+            return task
         except MotionError as e:
-            self.failed[a.object] = f"{a} at {t:.2f} s: {e}"
-            return _Task(a, -1, t, 0.0, skipped=True)
+            self._fail(item, k, str(e), None)
+            return self._skipped(item)
 
-    def start_move(self, a: Action, k: int, step: Step, t: float) -> _Task:
-        conv = self.conv(a.object, k)
+    def _skipped(self, item: _Queued) -> _Task:
+        self.actions.append(ExecutedAction(item.action, self.t, self.t, skipped=True))
+        return _Task(item.action, -1, self.t, 0.0, skipped=True)
+
+    def _fail(self, item: _Queued, k: int, reason: str, rule: FailureRule | None) -> None:
+        """A motion of ``item`` failed: replan (plans), report the step (single steps), or
+        end the object's handling."""
+        a = item.action
+        text = f"{a} at {self.t:.2f} s: {reason}"
+        self._say(f"fail {text}")
+        if item.k is not None:  # a single step: its other actions are dropped
+            for q in self.queues.values():
+                for x in [x for x in q if x.action.object == a.object and x.k == item.k]:
+                    q.remove(x)
+            self.streams = [
+                deque(c for c in s if not any(x.action.object == a.object for x in c))
+                for s in self.streams
+            ]
+            step = self.steps[a.object][item.k]
+            self.finished.append(StepDone(a.object, replace(step, end=self.t), False, text))
+            return
+        if not self.replanning or k < 0 or len(self.replans) >= MAX_REPLANS:
+            self.failed[a.object] = text
+            return
+        self.history.setdefault(a.object, []).append(text)
+        if self.pending is None:
+            self.pending = _Failure(a.object, self.steps[a.object][k], text, rule)
+
+    def _add_retreat(self, task: _Task) -> None:
+        """After its handling time, the releasing arm draws its gripper back by
+        :data:`RETREAT` along its approach axis (the holding frame's z), orientation kept,
+        so that the object can be carried away without touching the fingers. The task
+        ends when the retreat does; no retreat is made when the inverse kinematics or the
+        collision check refuses it."""
+        from mhandling.sim import names
+        from mhandling.sim.ik import solve_ik
+
+        ee, obj = task.action.ee, task.action.object
+        model, data = self.scene.model, self.world.data
+        joints = tuple(names.arm_joints(ee))
+        qadr = self._qadr(joints)
+        site = model.site(names.tcp_site(ee)).id
+        pos = data.site_xpos[site].copy()
+        mat = data.site_xmat[site].reshape(3, 3)
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, mat.ravel())
+        target = pos - RETREAT * mat[:, 2]
+        q0 = self.world.joint_positions(qadr)
+        try:
+            res = solve_ik(
+                model,
+                data,
+                names.tcp_site(ee),
+                joints,
+                target,
+                quat,
+                q0=q0,
+                restarts=0,
+                seed=self.seed,
+            )
+            if not res.success:
+                return
+            q1 = np.array([res.q[i] for i in qadr])
+            path = plan_arm(
+                self.scene, data, ee, q1, q_start=q0, ignore_objects=(obj,), seed=self.seed
+            )
+        except MotionError:
+            return
+        traj = time_parameterize(JointPath(joints, path.waypoints))
+        task.traj, task.qadr, task.delay = traj, qadr, task.duration
+        task.duration += traj.duration
+
+    def _start_move(self, a: Action, k: int, step: Step, t: float) -> _Task:
+        conv = self._conv(a.object, k)
         if not conv.ok:
             raise MotionError(a.ee, f"step not convertible: {conv.reason}")
         try:
@@ -364,19 +875,18 @@ class _Run:
             return _Task(a, k, t, 0.0)  # nothing to move for this end-effector
         info = self.scene.end_effectors[a.ee]
         joints = tuple(cfg.joints)
-        qadr = self.qadr(joints)
-        q0 = np.array([self.data.qpos[i] for i in qadr])
+        qadr = self._qadr(joints)
+        q0 = self.world.joint_positions(qadr)
         q1 = np.array(cfg.q, dtype=float)
         if info.kind == "mobile" or joints[-1].endswith("base_yaw"):
             q1[2] = q0[2] + math.remainder(q1[2] - q0[2], 2 * math.pi)
         if float(np.max(np.abs(q1 - q0))) < SAME_Q:
             return _Task(a, k, t, 0.0)
-        held = self.holders.get(a.object)
-        holds = held is not None and held.ee == a.ee
+        holds = self.world.holder_of(a.object) == a.ee
         if info.active:
             path = plan_arm(
                 self.scene,
-                self.data,
+                self.world.data,
                 a.ee,
                 q1,
                 q_start=q0,
@@ -411,14 +921,14 @@ class _Run:
         out: a mobile robot already driving is an obstacle where it is halfway through its
         drive (one giving way: where it parks); one about to drive is left out, and so are
         the objects on the trays of both and of ``ee``."""
-        exclude = [o for o, h in self.holders.items() if h.ee == ee]
+        exclude = [o for o, h in self.world.holders.items() if h.ee == ee]
         view = mujoco.MjData(self.scene.model)
-        view.qpos[:] = self.data.qpos
+        view.qpos[:] = self.world.data.qpos
         for e in self.moving | {e for e, task in self.running.items() if task.parking}:
             if e == ee or self.scene.end_effectors[e].kind != "mobile":
                 continue
             task = self.running.get(e)
-            exclude += [o for o, h in self.holders.items() if h.ee == e]
+            exclude += [o for o, h in self.world.holders.items() if h.ee == e]
             if task is None or task.traj is None:
                 exclude.append(e)
                 continue
@@ -463,9 +973,9 @@ class _Run:
         """
         scene, model = self.scene, self.scene.model
         joints = tuple(_base(ee))
-        qadr = self.qadr(joints)
+        qadr = self._qadr(joints)
         q0 = np.array([view.qpos[i] for i in qadr])
-        carried = tuple(o for o, h in self.holders.items() if h.ee == ee)
+        carried = tuple(o for o, h in self.world.holders.items() if h.ee == ee)
         resolution = 0.05
         spacing = resolution / math.sqrt(2)
         fp = base_footprint(scene, view, ee, spacing=spacing)
@@ -487,7 +997,7 @@ class _Run:
                 heading.add(task.action.workspace)
         for e, queued in self.queues.items():
             if e != ee:
-                heading |= {x.workspace for x in queued}
+                heading |= {x.action.workspace for x in queued}
         for w in sorted(heading):
             box = scene.scenario.workspace(w).box
             boxes.append((box.lo[0] - c, box.lo[1] - c, box.hi[0] + c, box.hi[1] + c))
@@ -542,44 +1052,177 @@ class _Run:
                         (float(x), float(y), float(path.goal[2])),
                     )
                     self.parking.append(move)
-                    if self.say is not None:
-                        self.say(t, f"park {move}")
+                    self._say(f"park {move}")
                     return task.end
         raise MotionError(ee, f"no parking pose out of {a.ee}'s way within {PARK_RANGE:g} m")
 
-    def finish_task(self, task: _Task) -> None:
-        if task.parking:
+    # ---- ends of actions
+
+    def _finish(self, task: _Task) -> None:
+        if task.parking or task.skipped:
             return
-        a = task.action
+        a, k = task.action, task.step_index
+        self.actions.append(ExecutedAction(a, task.start, task.end))
         self.last_end[a.object] = task.end
-        if task.skipped or a.type is ActionType.MOVE:
+        steps = self.steps[a.object]
+        if a.type is ActionType.MOVE:
+            self.ee_ws[a.ee] = a.workspace
+            if not a.loaded or self.state[a.object].ee != a.ee:
+                return
+            step = steps[k]
+            if not step.is_transition:  # a displacement of its own
+                self._complete(a.object, k, task.end)
+            elif k > 0:  # the approach with the object: the displacement before it is done
+                before = steps[k - 1]
+                if not before.is_transition and before.target.workspace == a.workspace:
+                    self.state[a.object] = before.target
+                    self.progress_k[a.object] = max(self.progress_k[a.object], k)
             return
-        key = (a.object, task.step_index)
+        key = (a.object, k)
         self.transfer_times[key].append(task.end)
         if key in self.done_transfer:
             return
         self.done_transfer.add(key)
-        step = self.plan.object(a.object).steps[task.step_index]
+        step = steps[k]
         taker = step.target.ee
         if self.scene.end_effectors[taker].active:
-            self.attach(a.object, taker, self.obj_pose(a.object))
+            self.world.attach(a.object, taker, self.world.object_pose(a.object))
         else:
-            conv = self.conv(a.object, task.step_index)
-            pose = conv.object_pose if conv.object_pose is not None else self.obj_pose(a.object)
-            self.attach(a.object, taker, pose)
+            conv = self._conv(a.object, k)
+            pose = conv.object_pose if conv.object_pose is not None else None
+            self.world.attach(a.object, taker, pose or self.world.object_pose(a.object))
+        start = min(self.transfer_times[key])
+        self.executed.setdefault(a.object, []).append(replace(step, start=start, end=task.end))
+        self._complete(a.object, k, task.end)
 
+    def _complete(self, obj: str, k: int, end: float) -> None:
+        step = self.steps[obj][k]
+        self.state[obj] = step.target
+        self.progress_k[obj] = max(self.progress_k.get(obj, 0), k + 1)
+        if any(
+            s for s in self.streams for c in s for q in c if q.action.object == obj and q.k == k
+        ):
+            return  # a single step whose other commands are still to come (cannot happen)
+        if self._direct_step(obj, k):
+            self.finished.append(StepDone(obj, replace(step, end=end), True))
 
-def _base(ee: str) -> list[str]:
-    from mhandling.sim import names
+    def _direct_step(self, obj: str, k: int) -> bool:
+        return self.plan is None or obj not in {o.name for o in self.plan.planned}
 
-    return names.base_joints(ee)
+    # ---- replanning
 
+    @property
+    def checker(self) -> Callable:
+        if self._checker is None:
+            from mhandling.sim.cartesian import make_checker
 
-def _intervals(holds: list) -> dict[str, list[Interval]]:
-    out: dict[str, list[Interval]] = {}
-    for h in holds:
-        out.setdefault(h.ee, []).append((h.object, float(h.start), float(h.end)))
-    return out
+            self._checker = make_checker(self.scene)
+        return self._checker
+
+    def _usable(self, spec: ObjectSpec) -> list[Arc]:
+        """The arcs of ``spec`` that no failure has removed."""
+        removed = self.removed.get(spec.name, set())
+        return [
+            a
+            for a in spec.arcs
+            if (a.source, a.target) not in removed
+            and a.source.ee not in self.broken
+            and a.target.ee not in self.broken
+        ]
+
+    def _plan_remaining(
+        self, names: list[str], arcs: Callable[[ObjectSpec], list[Arc]]
+    ) -> Plan | None:
+        """Plan ``names`` from their current states with the arcs ``arcs`` gives, from now."""
+        from mhandling.planner import plan_domain
+
+        objects = [
+            replace(
+                self.domain.object(n),
+                release=0.0,
+                initial=self.state[n],
+                arcs=tuple(arcs(self.domain.object(n))),
+            )
+            for n in names
+        ]
+        ees = tuple(
+            replace(e, home=self.ee_ws.get(e.name)) if e.movable else e
+            for e in self.domain.end_effectors
+        )
+        domain = Domain(self.domain.scenario, ees, self.domain.workspaces, tuple(objects))
+        try:
+            return plan_domain(domain, self.planner, checker=self.checker)
+        except MhandlingError as e:
+            self._say(f"replan failed: {e}")
+            return None
+
+    def _replan(self, failure: _Failure) -> None:
+        """Algorithm 2: local, then global replanning after ``failure`` (module docstring)."""
+        self.pending = None
+        obj = failure.object
+        self.removed.setdefault(obj, set()).add(failure.step.key)
+        if failure.rule is not None and failure.rule.breaks_ee and failure.rule.ee:
+            self.broken.add(failure.rule.ee)
+        names = [
+            o.name
+            for o in self.domain.objects
+            if o.name in self.steps and o.name not in self.failed and self.state[o.name] != o.goal
+        ]
+        rest = {n: self.steps[n][self.progress_k[n] :] for n in names}
+        same = {s.source.ee for s in rest[obj]} | {s.target.ee for s in rest[obj]}
+
+        def local(spec: ObjectSpec) -> list[Arc]:
+            if spec.name == obj:
+                return [a for a in self._usable(spec) if {a.source.ee, a.target.ee} <= same]
+            keys = {s.key for s in rest[spec.name]}
+            return [a for a in spec.arcs if (a.source, a.target) in keys]
+
+        plan = None
+        for kind, arcs in (("local", local), ("global", self._usable)):
+            plan = self._plan_remaining(names, arcs)
+            ok = plan is not None and obj in {o.name for o in plan.planned}
+            reason = ""
+            if plan is not None and not ok:
+                reason = plan.object(obj).reason or "skipped"
+            elif plan is None:
+                reason = "the planner failed"
+            self.replans.append(
+                Replan(
+                    self.t,
+                    kind,
+                    obj,
+                    failure.reason,
+                    ok,
+                    tuple(names),
+                    plan.makespan if plan is not None and ok else math.inf,
+                    reason,
+                )
+            )
+            self._say(str(self.replans[-1]))
+            if ok:
+                break
+        for q in self.queues.values():
+            q.clear()
+        self.streams = []
+        self.convs.clear()
+        self.cursor.clear()
+        self.done_transfer.clear()
+        self.transfer_times.clear()
+        planned = {o.name: o for o in plan.planned} if plan is not None else {}
+        for n in names:
+            if n in planned:
+                self.steps[n] = list(planned[n].steps)
+                self.progress_k[n] = 0
+            else:
+                why = "no path after replanning" if n == obj else "skipped by the replan"
+                self.failed[n] = "; ".join([*self.history.get(n, []), why])
+        if plan is not None:
+            self.streams.append(
+                deque(
+                    tuple(_Queued(a) for a in c.actions if a.object in planned)
+                    for c in plan.commands
+                )
+            )
 
 
 # --------------------------------------------------------------------------- public
@@ -591,6 +1234,8 @@ def execute_kinematic(
     *,
     dt: float = 0.02,
     seed: int = 0,
+    failures: Iterable[FailureRule] = (),
+    replan: bool = True,
     progress: Callable[[float, str], None] | None = None,
     on_step: Callable[[float, mujoco.MjData], None] | None = None,
 ) -> RunReport:
@@ -600,174 +1245,23 @@ def execute_kinematic(
         scene: The scene of the plan's scenario.
         plan: The plan (its ``commands`` are executed).
         dt: Control step [s].
-        seed: Seed of the motion planners.
+        seed: Seed of the motion planners and of the injected failures.
+        failures: Failures to inject.
+        replan: Replan after a failed motion (else the object's handling ends there).
         progress: Called as ``progress(t, text)`` when an action starts or fails.
-        on_step: Called as ``on_step(t, data)`` with the scene's state once at ``t = 0`` and
-            after every control step, positions computed (to record a video); it must not
-            change ``data``.
+        on_step: Called as ``on_step(t, data)`` at ``t = 0`` and after every control step.
 
     Returns:
-        The :class:`RunReport`. A motion that cannot be planned ends its object's handling (no
-        replanning): the object is reported undelivered.
+        The :class:`RunReport`; an object that could not be delivered is listed undelivered
+        with its last pose and the reason.
     """
-    model = scene.model
-    data = scene.data_at_home()
-    run = _Run(scene, plan, data, seed, say=progress)
-    entries = {o.name: o for o in scene.scenario.objects}
-    for obj in scene.objects:
-        run.attach(obj, entries[obj].initial.ee, run.obj_pose(obj))
-    run.forward()
-    if on_step is not None:
-        on_step(0.0, data)
-
-    commands = list(plan.commands)
-    queues: dict[str, deque[Action]] = {ee: deque() for ee in scene.end_effectors}
-    run.queues = queues
-    running = run.running
-    next_cmd = 0
-    t = 0.0
-    nsteps = 0
-    collisions: dict[tuple[str, str], str] = {}
-    ee_names = set(scene.end_effectors)
-    obj_names = set(scene.objects)
-    horizon = 10.0 * max(plan.makespan, 1.0) + 600.0
-
-    def say(text: str) -> None:
-        if progress is not None:
-            progress(t, text)
-
-    while True:
-        # finish what is done, start what may start, until nothing changes at this instant
-        changed = True
-        while changed:
-            changed = False
-            for ee, task in list(running.items()):
-                if task.end <= t + 1e-9:
-                    run.finish_task(task)
-                    del running[ee]
-                    changed = True
-            while next_cmd < len(commands):
-                cmd = commands[next_cmd]
-                if any(a.ee in running or queues[a.ee] for a in cmd.actions):
-                    break
-                for a in cmd.actions:
-                    queues[a.ee].append(a)
-                run.moving = {a.ee for a in cmd.actions if a.type is ActionType.MOVE} | {
-                    ee for ee, task in running.items() if task.traj is not None
-                }
-                next_cmd += 1
-                changed = True
-            order = sorted(queues, key=lambda e: scene.end_effectors[e].active)
-            for ee in order:  # mobile robots and pallets first, arms after
-                q = queues[ee]
-                if ee not in running and q and not run.waits(q[0]):
-                    a = q.popleft()
-                    task = run.start_task(a, t)
-                    running[ee] = task
-                    say(f"{'skip' if task.skipped else 'start'} {a}")
-                    changed = True
-        if not running and next_cmd >= len(commands) and not any(queues.values()):
-            break
-        if t > horizon:
-            for task in running.values():
-                if not task.parking:
-                    run.failed.setdefault(task.action.object, f"{task.action} did not end")
-            break
-        t += dt
-        nsteps += 1
-        for task in running.values():
-            if task.traj is not None:
-                q_now = task.traj.sample(t - task.start)
-                for i, v in zip(task.qadr, q_now, strict=True):
-                    data.qpos[i] = v
-        run.forward()
-        if on_step is not None:
-            on_step(t, data)
-        busy = {ee: task.action.object for ee, task in running.items()}
-        for i in range(data.ncon):
-            c = data.contact[i]
-            if c.dist >= -PENETRATION:
-                continue
-            ea, eb = geom_entity(model, c.geom1), geom_entity(model, c.geom2)
-            if ea == eb or not _counts(ea, eb, run, busy, ee_names, obj_names):
-                continue
-            ga = model.geom(c.geom1).name or f"geom{c.geom1}"
-            gb = model.geom(c.geom2).name or f"geom{c.geom2}"
-            pair = (min(ga, gb), max(ga, gb))
-            if pair not in collisions:
-                collisions[pair] = f"t={t:.2f} s: {pair[0]} - {pair[1]} ({-c.dist * 1000:.1f} mm)"
-                say(f"collision {collisions[pair]}")
-
-    run.forward()  # poses as the last releases left them (a release only sets qpos)
-    # ---- the report
-    results: dict[str, ObjectResult] = {}
-    executed: list = []
-    planned: list = []
-    for op in plan.planned:
-        initial = entries[op.name].initial.ee
-        planned += holds_of(initial, op.name, op.steps)
-        steps = []
-        for k, s in enumerate(op.steps):
-            times = run.transfer_times.get((op.name, k))
-            if s.is_transition:
-                if not times or (op.name, k) not in run.done_transfer:
-                    break
-                steps.append(replace(s, start=min(times), end=max(times)))
-            else:
-                steps.append(s)
-        executed += holds_of(initial, op.name, steps)
-        pose = run.obj_pose(op.name)
-        goal = goal_pose(scene, op.name)
-        dp, da = pose.distance_to(goal), pose.angle_to(goal)
-        complete = op.name not in run.failed and len(steps) == len(op.steps)
-        ok = complete and dp <= POS_TOLERANCE and da <= ROT_TOLERANCE
-        failure = run.failed.get(op.name, "")
-        if complete and not ok:
-            failure = f"off its goal by {dp * 1000:.1f} mm, {math.degrees(da):.1f} deg"
-        results[op.name] = ObjectResult(
-            op.name,
-            ok,
-            pose,
-            dp,
-            da,
-            run.last_end.get(op.name) if complete else None,
-            failure,
-        )
-    delivered = tuple(n for n, r in results.items() if r.delivered)
-    undelivered = tuple(n for n, r in results.items() if not r.delivered)
-    times = [r.delivered_at for r in results.values() if r.delivered_at is not None]
-    first = 0.0
-    pl, ex = _intervals(planned), _intervals(executed)
-    return RunReport(
-        executed_makespan=max(times, default=first) - first,
-        objects=results,
-        planned_occupation={ee: tuple(pl.get(ee, ())) for ee in scene.end_effectors},
-        executed_occupation={ee: tuple(ex.get(ee, ())) for ee in scene.end_effectors},
-        collisions=tuple(collisions.values()),
-        delivered=delivered,
-        undelivered=undelivered,
-        steps=nsteps,
-        parking=tuple(run.parking),
+    ex = Executor(
+        scene,
+        dt=dt,
+        seed=seed,
+        failures=failures,
+        replan=replan,
+        progress=progress,
+        on_step=on_step,
     )
-
-
-def _counts(
-    ea: str,
-    eb: str,
-    run: _Run,
-    busy: dict[str, str],
-    ee_names: set[str],
-    obj_names: set[str],
-) -> bool:
-    """Whether a contact between entities ``ea`` and ``eb`` is a collision."""
-    if ea in ee_names and eb in ee_names:
-        return True
-    for e, o in ((ea, eb), (eb, ea)):
-        if e in ee_names and o in obj_names:
-            h = run.holders.get(o)
-            return not ((h is not None and h.ee == e) or busy.get(e) == o)
-    if ea in obj_names and eb in obj_names:
-        ha, hb = run.holders.get(ea), run.holders.get(eb)
-        active = run.scene.end_effectors
-        return any(h is not None and active[h.ee].active for h in (ha, hb))
-    return False
+    return ex.execute(plan)

@@ -13,11 +13,14 @@ dict (format :data:`RUN_FORMAT`):
   ``delivered_at`` [s] or null, and ``failure``.
 * ``timeline``: ``end_effectors``: per end-effector, the ``planned`` and ``executed``
   occupation intervals ``{object, start, end}`` [s] (``end`` null: held to the end, an
-  object's goal holder); ``actions``: per action of the plan's commands in order, its command
-  index, what it is, its planned ``start`` and ``end`` and its executed ``start`` (the
-  executor reports when an action starts, not when it ends; null when it never started) and
-  whether it was ``skipped``; ``parking``: the moves of idle mobile robots out of the way;
-  ``events``: every progress line of the executor with its time.
+  object's goal holder); ``actions``: every action executed or skipped, in the order it
+  started: what it is, its planned ``planned_start`` and ``planned_end`` (in the time of the
+  plan it came from: after a replan, from the replan's time) and its ``executed_start`` and
+  ``executed_end``, and whether it was ``skipped``; ``parking``: the moves of idle mobile
+  robots out of the way; ``events``: every progress line of the executor with its time.
+* ``replans``: each replanning after a failed motion (``t``, ``kind`` local or global,
+  ``object``, ``cause``, ``ok``, ``objects``, ``makespan`` of the new plan from ``t``);
+  ``failures``: the injected failure rules.
 * ``collisions``, ``removed_arcs`` (per object, the arcs the kinematic check rejected),
   ``steps`` and ``dt``, ``video`` (the MP4 path or null).
 
@@ -29,7 +32,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -42,7 +44,8 @@ if TYPE_CHECKING:
     from mhandling.domain import Arc
     from mhandling.plan import Plan
     from mhandling.scenario import Scenario
-    from mhandling.sim.execute import Interval
+    from mhandling.sim.execute import ExecutedAction, Interval
+    from mhandling.sim.failures import FailureRule
     from mhandling.sim.scene import Scene
 
 #: format tag of the run report
@@ -84,6 +87,7 @@ def run_scenario(
     width: int | None = None,
     height: int | None = None,
     seed: int = 0,
+    failures: tuple[FailureRule, ...] = (),
 ) -> dict[str, Any]:
     """Plan ``scenario`` with the kinematic check, execute it and return the run report.
 
@@ -94,7 +98,8 @@ def run_scenario(
         progress: Called as ``progress(t, text)`` by the executor (an action starts or is
             skipped, a robot gives way, a collision).
         fps, width, height: Video settings (default those of :mod:`mhandling.sim.video`).
-        seed: Seed of the motion planners.
+        seed: Seed of the motion planners and of the injected failures.
+        failures: Failures to inject (each triggers replanning).
 
     Returns:
         The report (see the module docstring); ``json.dumps`` takes it as it is.
@@ -110,7 +115,16 @@ def run_scenario(
 
     planned = plan_with_kinematics(scenario)
     return _execute(
-        scenario, planned, mode, video, progress, fps=fps, width=width, height=height, seed=seed
+        scenario,
+        planned,
+        mode,
+        video,
+        progress,
+        fps=fps,
+        width=width,
+        height=height,
+        seed=seed,
+        failures=failures,
     )
 
 
@@ -125,6 +139,7 @@ def _execute(
     width: int | None,
     height: int | None,
     seed: int,
+    failures: tuple[FailureRule, ...] = (),
 ) -> dict[str, Any]:
     """The second half of :func:`run_scenario`, from the output of ``plan_with_kinematics``."""
     from mhandling.sim import video as video_mod
@@ -139,7 +154,9 @@ def _execute(
             progress(t, text)
 
     if video is None:
-        report = execute_kinematic(scene, plan, dt=DT, seed=seed, progress=on_progress)
+        report = execute_kinematic(
+            scene, plan, dt=DT, seed=seed, failures=failures, progress=on_progress
+        )
     else:
         with video_mod.VideoRecorder(
             scene.model,
@@ -149,7 +166,13 @@ def _execute(
             height=height or video_mod.HEIGHT,
         ) as rec:
             report = execute_kinematic(
-                scene, plan, dt=DT, seed=seed, progress=on_progress, on_step=rec
+                scene,
+                plan,
+                dt=DT,
+                seed=seed,
+                failures=failures,
+                progress=on_progress,
+                on_step=rec,
             )
     out: dict[str, Any] = {
         "format": RUN_FORMAT,
@@ -179,7 +202,7 @@ def _execute(
                 }
                 for ee in report.planned_occupation
             },
-            "actions": _actions(plan.commands, events),
+            "actions": [_action(x) for x in report.actions],
             "parking": [
                 {
                     "ee": m.ee,
@@ -193,6 +216,19 @@ def _execute(
             ],
             "events": [{"t": _num(t), "text": text} for t, text in events],
         },
+        "replans": [
+            {
+                "t": _num(r.t),
+                "kind": r.kind,
+                "object": r.object,
+                "cause": r.cause,
+                "ok": r.ok,
+                "objects": list(r.objects),
+                "makespan": _num(r.makespan),
+            }
+            for r in report.replans
+        ],
+        "failures": [str(f) for f in failures],
         "collisions": list(report.collisions),
         "removed_arcs": {o: [str(a) for a in arcs] for o, arcs in removed.items() if arcs},
         "steps": report.steps,
@@ -212,38 +248,25 @@ def _intervals(holds: tuple[Interval, ...]) -> list[dict[str, Any]]:
     return [{"object": o, "start": _num(s), "end": _num(e)} for o, s, e in holds]
 
 
-def _actions(commands: Any, events: list[tuple[float, str]]) -> list[dict[str, Any]]:
-    """Per action of ``commands``, its plan and its executed start from the executor's
-    ``start ACTION`` and ``skip ACTION`` lines (each end-effector runs its actions in order)."""
-    pending: dict[str, deque[dict[str, Any]]] = {}
-    rows: list[dict[str, Any]] = []
-    for c in commands:
-        for a in c.actions:
-            row = {"command": c.index, **a.to_json(), "executed_start": None, "skipped": False}
-            row["planned_start"], row["planned_end"] = row.pop("start"), row.pop("end")
-            row["_key"] = str(a)
-            rows.append(row)
-            pending.setdefault(a.ee, deque()).append(row)
-    for t, text in events:
-        verb, _, what = text.partition(" ")
-        if verb not in ("start", "skip"):
-            continue
-        parts = what.split(" ")
-        queue = pending.get(parts[1]) if len(parts) > 1 else None
-        if queue and queue[0]["_key"] == what:
-            row = queue.popleft()
-            row["executed_start"] = _num(t)
-            row["skipped"] = verb == "skip"
-    for row in rows:
-        del row["_key"]
-    return rows
+def _action(x: ExecutedAction) -> dict[str, Any]:
+    row = x.action.to_json()
+    row["planned_start"], row["planned_end"] = row.pop("start"), row.pop("end")
+    row.update(executed_start=_num(x.start), executed_end=_num(x.end), skipped=x.skipped)
+    return row
 
 
 # --------------------------------------------------------------------------- command line
 
 
 def run_command(
-    input: str, mode: str, video: Path | None, json_out: Path | None, console: Console
+    input: str,
+    mode: str,
+    video: Path | None,
+    json_out: Path | None,
+    console: Console,
+    *,
+    failures: tuple[FailureRule, ...] = (),
+    seed: int = 0,
 ) -> int:
     """``mhandling run``: plan and execute INPUT, print progress and a summary, write the JSON
     report and the video. Returns 0 when every object is delivered, 1 otherwise.
@@ -300,11 +323,20 @@ def run_command(
             verb = text.split(" ", 1)[0]
             advance = 1 if verb in ("start", "skip") else 0
             bar.update(task, advance=advance, sim=t, last=text[:60])
-            if verb in ("collision", "park", "skip"):
+            if verb in ("collision", "park", "skip", "fail", "local", "global"):
                 bar.console.print(f"{t:7.2f} s  {text}", highlight=False, markup=False)
 
         report = _execute(
-            scenario, planned, mode, video, progress, fps=None, width=None, height=None, seed=0
+            scenario,
+            planned,
+            mode,
+            video,
+            progress,
+            fps=None,
+            width=None,
+            height=None,
+            seed=seed,
+            failures=failures,
         )
         bar.update(task, completed=total, description="done")
     seconds = time.perf_counter() - started
@@ -331,7 +363,8 @@ def run_command(
     console.print(
         f"delivered {len(report['delivered'])}, undelivered {len(report['undelivered'])}, "
         f"skipped {len(report['skipped'])}; {len(report['collisions'])} collision(s), "
-        f"{len(report['timeline']['parking'])} parking move(s); "
+        f"{len(report['timeline']['parking'])} parking move(s), "
+        f"{len(report['replans'])} replan(s); "
         f"{report['steps']} control steps in {seconds:.1f} s",
         highlight=False,
     )
