@@ -139,3 +139,31 @@ def test_run_command_exits_1_when_an_object_is_not_delivered(
     skipped = [a for a in report["timeline"]["actions"] if a["skipped"]]
     assert skipped and all(a["object"] == "object1" for a in skipped)
     assert "undelivered 1" in buf.getvalue()
+
+
+def test_an_object_no_feasible_path_delivers_stops_the_run_with_the_arc_and_cause(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # KL may only take the cylinders from the side, which it cannot do low over the table:
+    # no run starts, and the message names the object, the rejected arc and why
+    from tests.test_bad_input import expect_error
+
+    path = bundled_scenarios()["two_arms_two_mobiles"]
+    data = yaml.safe_load(path.read_text())
+    data["objects"] = data["objects"][:1]
+    for ee in data["end_effectors"]:
+        if ee["name"] == "KL":
+            ee["grasps"] = {"cylinder": ["side"]}
+    bad = tmp_path / "side_only.yaml"
+    bad.write_text(yaml.safe_dump(data))
+    expect_error(
+        ["run", str(bad)],
+        [
+            str(bad),
+            "object 'object1' cannot be delivered",
+            "table_left/bottom@left_table -> KL/side@left_table",
+            "no inverse-kinematics solution",
+        ],
+        capsys,
+        monkeypatch,
+    )

@@ -56,6 +56,25 @@ MODES = ("kinematic", "physics")
 DT = 0.02
 
 
+class UndeliverableError(PlanningError):
+    """Objects that no kinematically feasible path takes to their goal: a run would leave
+    them where they are, so none is started."""
+
+    def __init__(self, source: str, plan: Plan, rejections: list[Any]) -> None:
+        parts = []
+        for op in plan.skipped:
+            rejected = [r for r in rejections if r.obj == op.name]
+            why = "; ".join(
+                f"{r.arc[0]} -> {r.arc[1]}: {r.conversion.reason}" for r in rejected[:3]
+            )
+            more = f" (and {len(rejected) - 3} more)" if len(rejected) > 3 else ""
+            parts.append(
+                f"object {op.name!r} cannot be delivered: {op.reason}"
+                + (f"; rejected arcs: {why}{more}" if rejected else "")
+            )
+        super().__init__(f"{source}: " + " | ".join(parts))
+
+
 class RunModeError(MhandlingError):
     """An execution mode that cannot be run."""
 
@@ -297,11 +316,16 @@ def run_command(
     from mhandling.sim.render import ensure_gl
 
     ensure_gl()
-    from mhandling.sim.cartesian import plan_with_kinematics
+    from mhandling.sim.cartesian import make_checker, plan_with_kinematics
+    from mhandling.sim.scene import build_scene
 
     with console.status(f"{scenario.name}: planning with the kinematic check"):
-        planned = plan_with_kinematics(scenario)
+        scene = build_scene(scenario)
+        checker = make_checker(scene)
+        planned = plan_with_kinematics(scenario, scene=scene, checker=checker)
     plan = planned[0]
+    if plan.skipped:
+        raise UndeliverableError(scenario.source, plan, checker.rejections)
     total = sum(len(c.actions) for c in plan.commands)
     console.print(
         f"{scenario.name}: planned {len(plan.planned)} object(s), skipped {len(plan.skipped)}, "
