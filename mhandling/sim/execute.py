@@ -898,6 +898,8 @@ class Executor:
         elif set(joints) == set(_base(a.ee)):
             q1 = np.array([q1[joints.index(j)] for j in _base(a.ee)])
             view, exclude = self.base_view(a.ee)
+            if not a.loaded:  # the object it goes to take will sit on its tray
+                exclude = (*exclude, a.object)
             try:
                 path = plan_base(self.scene, view, a.ee, q1, seed=self.seed, exclude=exclude)
             except MotionError as e:
