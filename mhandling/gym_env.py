@@ -1,0 +1,456 @@
+"""Gymnasium environments of the factories: which object moves where, by which end-effector.
+
+:class:`HandlingEnv` makes an environment of any scenario (a bundled name such as
+``two_arms_two_mobiles``, a scenario YAML, a compiled database or a domain JSON file);
+:class:`RandomFactoryEnv` draws a new line factory (:func:`mhandling.generate.line_factory`)
+and queue from its seed at every reset. ``import mhandling`` registers them
+(:mod:`mhandling.registration`).
+
+Decision process (rules in :mod:`mhandling.decision`, those of the planner's validator):
+
+**Actions**: ``Discrete(n_arcs + 1)``. Action ``k < n_arcs`` starts the arc
+``enumeration.arcs[k]`` (object index, source state, target state) now; the last action,
+``wait_action``, advances the clock to the next event (the end of a running arc, a release, a
+free mobile end-effector's arrival). :meth:`HandlingEnv.action_masks` gives the allowed ones
+(sb3-contrib's MaskablePPO reads it); a refused action costs ``invalid_penalty`` and changes
+nothing. An action outside the space raises :class:`gymnasium.error.InvalidAction`.
+
+**Observation**: ``Box(0, 1, (n,), float32)``: the one-hot current state of every object (while
+an arc runs, its source state), then per object whether it is moving, its running arc's
+remaining time, whether it is delivered and the time until its release; per end-effector the
+fraction of its capacity occupied; the time. Times are divided by ``time_limit`` and clipped.
+
+**Reward**: minus the simulated seconds a decision lets pass, plus ``delivery_bonus`` per object
+reaching its goal; the return of a finished episode is ``bonus * n_objects - makespan``.
+
+**Episode end**: terminated when every object is in its goal state; truncated when the clock
+reaches ``time_limit`` [s], after ``max_steps`` decisions, or when nothing can happen any more
+(``info["stuck"]``). ``info`` always has ``time`` [s], ``delivered`` and ``invalid``; at the
+end also ``makespan`` [s] (terminated episodes only) and ``timeline`` (per end-effector the
+``(object, start, end)`` of its holds, as in rule V2).
+
+**Modes**: ``abstract`` (durations of the arcs, no MuJoCo); ``kinematic`` and ``physics`` will
+run each started arc in MuJoCo through the incremental executor of :mod:`mhandling.sim` and
+raise :class:`ModeUnavailableError` until it exists.
+
+**Rendering**: ``rgb_array`` draws the MuJoCo scene of the scenario offscreen with every object
+at the centre of its current workspace (between two while it is carried); environments without
+a scene (random factories, domain files) draw a schematic picture instead (workspaces as
+columns, end-effectors as rows). ``human`` opens MuJoCo's passive viewer and needs a display.
+
+Version history: v0, the first.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any, ClassVar, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
+
+from mhandling.decision import TOL, Bound, DecisionCore, Enumeration, Tables
+from mhandling.domain import Domain
+from mhandling.env_backend import Backend, make_backend
+from mhandling.env_errors import EnvConfigError
+from mhandling.errors import InputError
+
+MODES = ("abstract", "kinematic", "physics")
+RENDER_MODES = ("rgb_array", "human")
+
+
+def _check_number(name: str, value: object, *, low: float, integer: bool = False) -> None:
+    kinds: tuple[type, ...] = (int, np.integer) if integer else (int, float, np.integer, np.floating)
+    if isinstance(value, bool) or not isinstance(value, kinds):
+        kind = "an integer" if integer else "a number"
+        raise EnvConfigError(f"{name} must be {kind}, got {value!r}")
+    if not math.isfinite(float(value)) or float(value) < low:
+        raise EnvConfigError(f"{name} must be at least {low:g}, got {value!r}")
+
+
+class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
+    """A factory as a Gymnasium environment (see the module docstring for its sections).
+
+    Args:
+        scenario: Bundled scenario name or path of a scenario YAML, database or domain JSON.
+        mode: ``abstract``, ``kinematic`` or ``physics``.
+        render_mode: ``None``, ``rgb_array`` or ``human``.
+        time_limit: Simulated time [s] after which the episode is truncated; default: ten times
+            the last release plus the sum of every object's shortest path duration.
+        max_steps: Decisions after which the episode is truncated; default
+            ``200 * (n_objects + 1)``.
+        delivery_bonus: Reward per delivered object.
+        invalid_penalty: Cost of a refused action (non-negative).
+        planner: Planner of the expert policy (``sipp`` or ``paper``).
+        width, height: Size of ``rgb_array`` frames [pixels].
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 4}
+
+    def __init__(
+        self,
+        scenario: str = "two_arms_two_mobiles",
+        *,
+        mode: str = "abstract",
+        render_mode: str | None = None,
+        time_limit: float | None = None,
+        max_steps: int | None = None,
+        delivery_bonus: float = 10.0,
+        invalid_penalty: float = 1.0,
+        planner: str = "sipp",
+        width: int = 480,
+        height: int = 360,
+    ) -> None:
+        EzPickle.__init__(
+            self,
+            scenario,
+            mode=mode,
+            render_mode=render_mode,
+            time_limit=time_limit,
+            max_steps=max_steps,
+            delivery_bonus=delivery_bonus,
+            invalid_penalty=invalid_penalty,
+            planner=planner,
+            width=width,
+            height=height,
+        )
+        if not isinstance(scenario, str | os.PathLike) or not str(scenario):
+            raise EnvConfigError(f"scenario must be a scenario name or path, got {scenario!r}")
+        from mhandling.inputs import load_input
+
+        try:
+            loaded = load_input(str(scenario))
+        except InputError as exc:
+            raise EnvConfigError(f"scenario: {exc}") from exc
+        self.scenario = loaded.scenario
+        self.source = loaded.source
+        domain = loaded.domain
+        self._configure(
+            domain,
+            Enumeration.of(domain),
+            mode=mode,
+            render_mode=render_mode,
+            time_limit=time_limit,
+            max_steps=max_steps,
+            delivery_bonus=delivery_bonus,
+            invalid_penalty=invalid_penalty,
+            planner=planner,
+            width=width,
+            height=height,
+        )
+        self._fixed = self.tables.bind(domain)
+
+    # ---------------------------------------------------------------- set-up
+
+    def _configure(
+        self,
+        domain: Domain,
+        enumeration: Enumeration,
+        *,
+        mode: str,
+        render_mode: str | None,
+        time_limit: float | None,
+        max_steps: int | None,
+        delivery_bonus: float,
+        invalid_penalty: float,
+        planner: str,
+        width: int,
+        height: int,
+    ) -> None:
+        """Check the arguments and build the spaces; raise :class:`EnvConfigError`."""
+        if mode not in MODES:
+            raise EnvConfigError(f"unknown mode {mode!r}; choose one of {', '.join(MODES)}")
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise EnvConfigError(
+                f"unknown render_mode {render_mode!r}; choose one of {', '.join(RENDER_MODES)}"
+            )
+        if render_mode == "human" and not (os.environ.get("DISPLAY") or os.environ.get(
+            "WAYLAND_DISPLAY"
+        )):
+            raise EnvConfigError("render_mode 'human' needs a display (DISPLAY is not set)")
+        from mhandling.planner import PLANNERS
+
+        if planner not in PLANNERS:
+            raise EnvConfigError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
+        if not domain.objects:
+            raise EnvConfigError(f"{domain.scenario}: the scenario has no objects")
+        if time_limit is None:
+            time_limit = default_time_limit(domain)
+        _check_number("time_limit", time_limit, low=0.0)
+        if float(time_limit) <= 0.0:
+            raise EnvConfigError(f"time_limit must be positive, got {time_limit!r}")
+        if max_steps is None:
+            max_steps = 200 * (len(domain.objects) + 1)
+        _check_number("max_steps", max_steps, low=1, integer=True)
+        _check_number("delivery_bonus", delivery_bonus, low=-math.inf)
+        _check_number("invalid_penalty", invalid_penalty, low=0.0)
+        for name, size in (("width", width), ("height", height)):
+            _check_number(name, size, low=1, integer=True)
+        self.mode = mode
+        self.render_mode = render_mode
+        self.time_limit = float(time_limit)
+        self.max_steps = int(max_steps)
+        self.delivery_bonus = float(delivery_bonus)
+        self.invalid_penalty = float(invalid_penalty)
+        self.planner = planner
+        self.width, self.height = int(width), int(height)
+        self.backend: Backend = make_backend(mode, self)
+        self.enumeration = enumeration
+        self.tables = Tables(enumeration)
+        self.core = DecisionCore(self.tables)
+        tb = self.tables
+        self.wait_action = enumeration.wait_action
+        self.n_actions = enumeration.n_actions
+        self.action_space = spaces.Discrete(self.n_actions)
+        n_obj, n_ee = tb.n_obj, tb.n_ee
+        self._obs_dim = tb.n_states + 4 * n_obj + n_ee + 1
+        self.observation_space = spaces.Box(0.0, 1.0, (self._obs_dim,), dtype=np.float32)
+        self._o_obj = tb.n_states
+        self._o_ee = tb.n_states + 4 * n_obj
+        self.episode = 0
+        self._steps = 0
+        self._n_delivered = 0
+        self._renderer: Any = None
+
+    def _draw(self) -> Bound:
+        """The factory of the next episode (a fixed one here)."""
+        return self._fixed
+
+    @property
+    def domain(self) -> Domain:
+        """The factory and queue of the current episode."""
+        assert self.core.bound is not None, "call reset() first"
+        return self.core.bound.domain
+
+    # ---------------------------------------------------------------- Gymnasium API
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        bound = self._draw()
+        self.core.reset(bound)
+        self.backend.reset(bound, int(self.np_random.integers(2**31)))
+        self.episode += 1
+        self._steps = 0
+        self._n_delivered = int(self.core.delivered.sum())
+        return self._observation(), self._info(False)
+
+    def step(
+        self, action: Any
+    ) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        a = self._action_index(action)
+        core = self.core
+        self._steps += 1
+        invalid = False
+        reward = 0.0
+        if a == self.wait_action:
+            nxt = core.next_event()
+            if nxt == math.inf:
+                invalid = True
+            else:
+                nxt = min(nxt, self.time_limit)
+                reward = core.t - nxt
+                delivered = core.advance(nxt)
+                if delivered:
+                    self._n_delivered += delivered
+                    reward += self.delivery_bonus * delivered
+        elif core.can_start(a):
+            core.start(a, self.backend.start(a, core.t))
+        else:
+            invalid = True
+        if invalid:
+            reward = -self.invalid_penalty
+        terminated = core.makespan is not None
+        stuck = False
+        truncated = False
+        if not terminated:
+            if core.t >= self.time_limit - TOL or self._steps >= self.max_steps:
+                truncated = True
+            elif not core.moving.any() and core.next_event() == math.inf:
+                stuck = not core.arc_mask().any()
+                truncated = stuck
+        info = self._info(invalid)
+        if terminated or truncated:
+            if terminated:
+                info["makespan"] = core.makespan
+            info["timeline"] = core.timeline()
+            info["stuck"] = stuck
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), reward, terminated, truncated, info
+
+    def action_masks(self) -> np.ndarray:
+        """Allowed actions now, one boolean per action (wait is last). Never all false: when
+        nothing can happen wait stays allowed (and is refused)."""
+        core = self.core
+        arcs = core.arc_mask()
+        wait = core.next_event() < math.inf or not arcs.any()
+        return np.append(arcs, wait)
+
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode at make")
+            return None
+        if self._renderer is None:
+            from mhandling.env_render import make_renderer
+
+            self._renderer = make_renderer(self)
+        return self._renderer.render(self.render_mode)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        self.backend.close()
+
+    # ---------------------------------------------------------------- internals
+
+    def _action_index(self, action: Any) -> int:
+        if isinstance(action, int | np.integer) and not isinstance(action, bool):
+            a = int(action)
+        elif (
+            isinstance(action, np.ndarray)
+            and action.size == 1
+            and np.issubdtype(action.dtype, np.integer)
+        ):
+            a = int(action.reshape(-1)[0])
+        else:
+            raise gym.error.InvalidAction(
+                f"action {action!r} is not in {self.action_space} (an integer is expected)"
+            )
+        if not 0 <= a < self.n_actions:
+            raise gym.error.InvalidAction(
+                f"action {a} is outside the action space Discrete({self.n_actions})"
+            )
+        return a
+
+    def _observation(self) -> np.ndarray:
+        core = self.core
+        b = core.bound
+        assert b is not None
+        scale = 1.0 / self.time_limit
+        t = core.t
+        obs = np.zeros(self._obs_dim, dtype=np.float32)
+        obs[core.state] = 1.0
+        n = self.tables.n_obj
+        o = self._o_obj
+        obs[o : o + n] = core.moving
+        obs[o + n : o + 2 * n] = np.where(core.moving, (core.end - t) * scale, 0.0)
+        obs[o + 2 * n : o + 3 * n] = core.delivered
+        obs[o + 3 * n : o + 4 * n] = np.maximum(b.release - t, 0.0) * scale
+        obs[self._o_ee : -1] = core.count / np.maximum(b.capacity, 1)
+        obs[-1] = t * scale
+        np.clip(obs, 0.0, 1.0, out=obs)
+        return obs
+
+    def _info(self, invalid: bool) -> dict[str, Any]:
+        return {"time": self.core.t, "delivered": self._n_delivered, "invalid": invalid}
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # MuJoCo renderers and viewers do not pickle
+        return state
+
+
+class RandomFactoryEnv(HandlingEnv):
+    """A new generated line factory and queue at every reset, drawn from the episode's seed.
+
+    Args:
+        n_arms: Arms along the line (1 to 20).
+        n_mobiles: Mobile robots (0 to 20).
+        n_objects: Objects in each queue (1 to 500).
+        grasps_per_ee: Grasps of each end-effector (1 to 4).
+        time_limit: Default ``20 * n_objects * (n_arms + 1)`` seconds.
+        Other arguments: as :class:`HandlingEnv`.
+    """
+
+    def __init__(
+        self,
+        n_arms: int = 2,
+        n_mobiles: int = 1,
+        n_objects: int = 3,
+        grasps_per_ee: int = 2,
+        *,
+        mode: str = "abstract",
+        render_mode: str | None = None,
+        time_limit: float | None = None,
+        max_steps: int | None = None,
+        delivery_bonus: float = 10.0,
+        invalid_penalty: float = 1.0,
+        planner: str = "sipp",
+        width: int = 480,
+        height: int = 360,
+    ) -> None:
+        EzPickle.__init__(
+            self,
+            n_arms,
+            n_mobiles,
+            n_objects,
+            grasps_per_ee,
+            mode=mode,
+            render_mode=render_mode,
+            time_limit=time_limit,
+            max_steps=max_steps,
+            delivery_bonus=delivery_bonus,
+            invalid_penalty=invalid_penalty,
+            planner=planner,
+            width=width,
+            height=height,
+        )
+        for name, value, lo, hi in (
+            ("n_arms", n_arms, 1, 20),
+            ("n_mobiles", n_mobiles, 0, 20),
+            ("n_objects", n_objects, 1, 500),
+            ("grasps_per_ee", grasps_per_ee, 1, 4),
+        ):
+            _check_number(name, value, low=lo, integer=True)
+            if value > hi:
+                raise EnvConfigError(f"{name} must be at most {hi}, got {value!r}")
+        from mhandling.random_factory import line_universe
+
+        self.n_arms, self.n_mobiles = int(n_arms), int(n_mobiles)
+        self.n_objects, self.grasps_per_ee = int(n_objects), int(grasps_per_ee)
+        self.scenario = None
+        self.source = f"RandomFactory({n_arms} arms, {n_mobiles} mobiles, {n_objects} objects)"
+        universe = line_universe(self.n_arms, self.n_mobiles, self.n_objects, self.grasps_per_ee)
+        if time_limit is None:
+            time_limit = 20.0 * self.n_objects * (self.n_arms + 1)
+        self._configure(
+            universe,
+            Enumeration.of(universe),
+            mode=mode,
+            render_mode=render_mode,
+            time_limit=time_limit,
+            max_steps=max_steps,
+            delivery_bonus=delivery_bonus,
+            invalid_penalty=invalid_penalty,
+            planner=planner,
+            width=width,
+            height=height,
+        )
+
+    def _draw(self) -> Bound:
+        from mhandling.generate import line_factory
+
+        seed = int(self.np_random.integers(2**31))
+        domain = line_factory(
+            self.n_arms, self.n_mobiles, self.n_objects, seed, grasps_per_ee=self.grasps_per_ee
+        )
+        return self.tables.bind(domain)
+
+
+def default_time_limit(domain: Domain) -> float:
+    """Ten times the last release plus every object's static shortest path duration [s]
+    (objects one after the other, with no waiting for end-effectors), at least 60 s."""
+    from mhandling.graph import SearchGraph
+
+    total = max((o.release for o in domain.objects), default=0.0)
+    for obj in domain.objects:
+        cost = SearchGraph(obj).static_cost(obj.initial)
+        if math.isfinite(cost):
+            total += cost
+    return max(60.0, 10.0 * total)
