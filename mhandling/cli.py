@@ -434,6 +434,67 @@ def bench_plan_cmd(
         bench_plan(seed=seed, console=console)
 
 
+@bench_app.command("env")
+def bench_env_cmd(
+    env: Annotated[
+        list[str] | None, typer.Option("--env", help="Environment id (repeatable; default all).")
+    ] = None,
+    seconds: Annotated[float, typer.Option(help="Wall time per figure [s].")] = 1.0,
+    seed: Annotated[int, typer.Option(help="Seed of the episodes and the random policy.")] = 0,
+) -> None:
+    """Steps per second of the Gymnasium environments (random masked actions, the expert)."""
+    from mhandling.env_bench import bench_env
+    from mhandling.rollout import make_env
+
+    ids = None
+    if env:
+        ids = []
+        for name in env:
+            made = make_env(name)
+            ids.append(made.spec.id if made.spec is not None else name)
+            made.close()
+    bench_env(ids, seconds=seconds, seed=seed, console=console)
+
+
+@app.command()
+def rollout(
+    env: Annotated[str, typer.Argument(help="Environment id (mhandling/ optional) or scenario.")],
+    policy: Annotated[str, typer.Option(help="expert or random.")] = "expert",
+    episodes: Annotated[int, typer.Option(help="Number of episodes.")] = 1,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Folder of the demonstrations.")] = Path(
+        "demos"
+    ),
+    seed: Annotated[int, typer.Option(help="Seed of the first episode (then +1 each).")] = 0,
+) -> None:
+    """Record demonstrations (observations, actions, masks, rewards; format mhandling-demos/1,
+    see mhandling.rollout) with a progress bar."""
+    from rich.progress import Progress
+
+    from mhandling.rollout import POLICIES, write_rollouts
+
+    _check_choice(policy, POLICIES, "--policy")
+    with Progress(console=err, transient=True) as bar:
+        task = bar.add_task(f"{env} ({policy})", total=episodes)
+        try:
+            meta = write_rollouts(
+                env,
+                out,
+                policy=policy,
+                episodes=episodes,
+                seed=seed,
+                progress=lambda k: bar.advance(task),
+            )
+        except OSError as exc:
+            raise PlanningError(f"{out}: cannot write ({exc.strerror})") from None
+    eps = meta["episodes"]
+    done = [e["makespan"] for e in eps if e["terminated"]]
+    mean = f", mean makespan {sum(done) / len(done):.2f} s" if done else ""
+    console.print(
+        f"{len(eps)} episodes of {meta['env_id']} ({policy}) in {out}: {len(done)} finished{mean}",
+        highlight=False,
+    )
+
+
 def _scene_model(scenario: Scenario) -> object:
     from mhandling.sim.scene import build_scene
 
@@ -454,6 +515,13 @@ def main() -> None:
     try:
         app()
     except MhandlingError as exc:
+        err.print(f"error: {exc}", highlight=False, markup=False, soft_wrap=True)
+        sys.exit(2)
+    except Exception as exc:  # Gymnasium's own errors (an unknown id) are bad input too
+        from gymnasium.error import Error as GymError
+
+        if not isinstance(exc, GymError):
+            raise
         err.print(f"error: {exc}", highlight=False, markup=False, soft_wrap=True)
         sys.exit(2)
 
