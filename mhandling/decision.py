@@ -240,7 +240,6 @@ class DecisionCore:
         # arrival time of each end-effector at each workspace once free (V3)
         self.arrive = bound.travel[np.arange(tb.n_ee), self.free_ws, :].copy()
         self._ready = np.ones((tb.n_ee + 1) * tb.n_ws, dtype=bool)
-        self._ready_view = self._ready[: tb.n_ee * tb.n_ws].reshape(tb.n_ee, tb.n_ws)
         self.startable = np.zeros(tb.n_states + 1, dtype=bool)
         self._ends: dict[int, float] = {}
         self._releases = sorted(
@@ -273,7 +272,8 @@ class DecisionCore:
         workspace ``w`` now; the last row (for displacements) is always true."""
         b = self.bound
         assert b is not None
-        ok = self._ready_view
+        tb = self.tb
+        ok = self._ready[: tb.n_ee * tb.n_ws].reshape(tb.n_ee, tb.n_ws)  # a view, never pickled
         np.less_equal(self.arrive, self.t + TOL, out=ok)
         ok |= self._not_tracks
         ok &= (self.count < b.capacity)[:, None]

@@ -221,9 +221,12 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
 
     @property
     def domain(self) -> Domain:
-        """The factory and queue of the current episode."""
-        assert self.core.bound is not None, "call reset() first"
-        return self.core.bound.domain
+        """The factory and queue of the current episode (before the first reset: the fixed
+        factory of a scenario; a random factory has none yet)."""
+        bound = self.core.bound or getattr(self, "_fixed", None)
+        if bound is None:
+            raise gym.error.ResetNeeded("call reset() first: the factory is drawn at reset")
+        return bound.domain
 
     # ---------------------------------------------------------------- Gymnasium API
 
@@ -354,6 +357,11 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         state = self.__dict__.copy()
         state["_renderer"] = None  # MuJoCo renderers and viewers do not pickle
         return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """The whole episode state comes back (not only the constructor arguments, as with
+        :class:`EzPickle` alone), so a restored environment continues where it was."""
+        self.__dict__.update(state)
 
 
 class RandomFactoryEnv(HandlingEnv):
