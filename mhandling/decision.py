@@ -162,7 +162,9 @@ class Tables:
             for arc in obj.arcs:
                 k = self.arc_index.get((i, arc.source, arc.target))
                 if k is None:
-                    raise EnumerationError(f"{domain.scenario}: {obj.name}: arc {arc} has no action")
+                    raise EnumerationError(
+                        f"{domain.scenario}: {obj.name}: arc {arc} has no action"
+                    )
                 present[k] = True
                 duration[k] = arc.duration
             for out, st in ((initial, obj.initial), (goal, obj.goal)):

@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Any, ClassVar, SupportsFloat
+from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -63,11 +63,14 @@ RENDER_MODES = ("rgb_array", "human")
 
 
 def _check_number(name: str, value: object, *, low: float, integer: bool = False) -> None:
-    kinds: tuple[type, ...] = (int, np.integer) if integer else (int, float, np.integer, np.floating)
+    kinds: tuple[type, ...] = (
+        (int, np.integer) if integer else (int, float, np.integer, np.floating)
+    )
     if isinstance(value, bool) or not isinstance(value, kinds):
         kind = "an integer" if integer else "a number"
         raise EnvConfigError(f"{name} must be {kind}, got {value!r}")
-    if not math.isfinite(float(value)) or float(value) < low:
+    number = float(value)  # type: ignore[arg-type]
+    if not math.isfinite(number) or number < low:
         raise EnvConfigError(f"{name} must be at least {low:g}, got {value!r}")
 
 
@@ -88,7 +91,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         width, height: Size of ``rgb_array`` frames [pixels].
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 4}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 4}  # noqa: RUF012 (Env API)
 
     def __init__(
         self,
@@ -167,14 +170,16 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             raise EnvConfigError(
                 f"unknown render_mode {render_mode!r}; choose one of {', '.join(RENDER_MODES)}"
             )
-        if render_mode == "human" and not (os.environ.get("DISPLAY") or os.environ.get(
-            "WAYLAND_DISPLAY"
-        )):
+        if render_mode == "human" and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        ):
             raise EnvConfigError("render_mode 'human' needs a display (DISPLAY is not set)")
         from mhandling.planner import PLANNERS
 
         if planner not in PLANNERS:
-            raise EnvConfigError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
+            raise EnvConfigError(
+                f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}"
+            )
         if not domain.objects:
             raise EnvConfigError(f"{domain.scenario}: the scenario has no objects")
         if time_limit is None:
@@ -242,9 +247,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self._n_delivered = int(self.core.delivered.sum())
         return self._observation(), self._info(False)
 
-    def step(
-        self, action: Any
-    ) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         a = self._action_index(action)
         core = self.core
         self._steps += 1
@@ -294,7 +297,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         wait = core.next_event() < math.inf or not arcs.any()
         return np.append(arcs, wait)
 
-    def render(self) -> np.ndarray | None:  # type: ignore[override]
+    def render(self) -> np.ndarray | None:
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode at make")
             return None

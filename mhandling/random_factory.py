@@ -13,6 +13,8 @@ that the drawn factory lacks are never allowed.
 
 from __future__ import annotations
 
+import itertools
+
 from mhandling.domain import Arc, Domain, EndEffector, ObjectSpec, State, Workspace
 
 
@@ -37,7 +39,7 @@ def line_universe(n_arms: int, n_mobiles: int, n_objects: int, grasps_per_ee: in
         if not ee.movable:
             continue
         for g in grasps:
-            for a, b in zip(reach, reach[1:], strict=False):
+            for a, b in itertools.pairwise(reach):
                 arcs.append(Arc(State(ee.name, g, f"w{a}"), State(ee.name, g, f"w{b}"), 0.0))
                 arcs.append(Arc(State(ee.name, g, f"w{b}"), State(ee.name, g, f"w{a}"), 0.0))
     for w in every:

@@ -48,7 +48,8 @@ def executed_plan(env: HandlingEnv) -> Plan:
         i, s, t = tb.en.arcs[ex.action]
         steps[i].append(Step(s, t, ex.start, ex.end))
     objects = tuple(
-        ObjectPlan(o.name, Status.PLANNED, tuple(steps[i])) for i, o in enumerate(env.domain.objects)
+        ObjectPlan(o.name, Status.PLANNED, tuple(steps[i]))
+        for i, o in enumerate(env.domain.objects)
     )
     return Plan(env.domain.scenario, "env", objects)
 
@@ -253,14 +254,17 @@ def test_stuck_episode_is_truncated(tmp_path) -> None:
         "deadlock",
         (EndEffector("A", "arm", True, 1, "w", {}), EndEffector("B", "arm", True, 1, "w", {})),
         (Workspace("w"),),
-        (ObjectSpec("x", 0.0, a, b, (Arc(a, b, 1.0),)), ObjectSpec("y", 0.0, b, a, (Arc(b, a, 1.0),))),
+        (
+            ObjectSpec("x", 0.0, a, b, (Arc(a, b, 1.0),)),
+            ObjectSpec("y", 0.0, b, a, (Arc(b, a, 1.0),)),
+        ),
     )
     domain.dump(tmp_path / "d.json")
     env = HandlingEnv(str(tmp_path / "d.json"))
     env.reset(seed=0)
     mask = env.action_masks()
     assert mask.tolist() == [False, False, True]  # never all false
-    _, reward, term, trunc, info = env.step(env.wait_action)
+    _, _, term, trunc, info = env.step(env.wait_action)
     assert info["invalid"] and trunc and not term and info["stuck"]
 
 

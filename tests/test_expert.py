@@ -20,7 +20,9 @@ from tests.conftest import random_domain
 ENV_IDS = env_ids()
 
 
-def expert_episode(env: gym.Env, seed: int | None = 0) -> tuple[dict, float, int, mhandling.ExpertPolicy]:
+def expert_episode(
+    env: gym.Env, seed: int | None = 0
+) -> tuple[dict, float, int, mhandling.ExpertPolicy]:
     """Run the expert to the end: the last info, the return, the steps and the policy."""
     expert = mhandling.ExpertPolicy(env)
     obs, _ = env.reset(seed=seed)
@@ -100,7 +102,9 @@ def test_predict_is_shaped_like_a_stable_baselines3_policy() -> None:
 def test_rollouts_are_written_and_read_back(tmp_path) -> None:
     meta = write_rollouts("TwoArmsOneMobile-v0", tmp_path, episodes=2, seed=4)
     assert json.loads((tmp_path / "metadata.json").read_text()) == meta
-    assert meta["format"] == "mhandling-demos/1" and meta["env_id"] == "mhandling/TwoArmsOneMobile-v0"
+    assert (
+        meta["format"] == "mhandling-demos/1" and meta["env_id"] == "mhandling/TwoArmsOneMobile-v0"
+    )
     episodes = list(load_episodes(tmp_path))
     assert len(episodes) == 2
     for ep, entry in zip(episodes, meta["episodes"], strict=True):
@@ -125,7 +129,8 @@ def test_rollout_command(tmp_path) -> None:
     runner = CliRunner()
     out = tmp_path / "demos"
     result = runner.invoke(
-        app, ["rollout", "RandomFactory-v0", "--policy", "random", "--episodes", "3", "--out", str(out)]
+        app,
+        ["rollout", "RandomFactory-v0", "--policy", "random", "--episodes", "3", "--out", str(out)],
     )
     assert result.exit_code == 0, result.output
     assert "3 episodes of mhandling/RandomFactory-v0 (random)" in result.output
@@ -137,7 +142,7 @@ def test_rollout_command_refuses_bad_input(tmp_path) -> None:
     import sys
 
     cmd = [sys.executable, "-m", "mhandling.cli", "rollout", "NoSuch-v0", "--out", str(tmp_path)]
-    done = subprocess.run(cmd, capture_output=True, text=True)
+    done = subprocess.run(cmd, check=False, capture_output=True, text=True)
     assert done.returncode == 2 and "unknown environment 'NoSuch-v0'" in done.stderr
     assert "Traceback" not in done.stderr
 
