@@ -252,6 +252,7 @@ class DecisionCore:
             self._set_arrivals(int(e))
         self.n_steps = np.zeros(tb.n_obj, dtype=np.int64)
         self.history: list[Executed] = []
+        self._hist: dict[int, int] = {}  # object -> index in history of its running arc
         self.makespan: float | None = 0.0 if self.delivered.all() else None
         self._next: float | None = None
         self._release_due()
@@ -332,7 +333,37 @@ class DecisionCore:
             e = int(tb.act_tgt_ee[k])
             self.count[e] += 1
             self._arrivals.pop(e, None)
+        self._hist[i] = len(self.history)
         self.history.append(Executed(k, i, self.t, end))
+        self._next = None
+
+    def set_end(self, i: int, end: float) -> None:
+        """The running arc of object ``i`` ends at ``end`` [s] (for backends that learn the
+        end only when it comes)."""
+        self.end[i] = end
+        self._ends[i] = end
+        ex = self.history[self._hist[i]]
+        self.history[self._hist[i]] = Executed(ex.action, i, ex.start, end)
+        self._next = None
+
+    def abort(self, i: int) -> None:
+        """The running arc of object ``i`` failed: the object is back in its source state,
+        the taker is free again, the arc leaves the history."""
+        tb = self.tb
+        k = self.running[i]
+        self.moving[i] = False
+        self.running[i] = -1
+        self.end[i] = 0.0
+        self._ends.pop(i, None)
+        h0 = self._hist.pop(i)
+        del self.history[h0]
+        self._hist = {j: h - (h > h0) for j, h in self._hist.items()}
+        if tb.act_transition[k]:
+            e = int(tb.act_tgt_ee[k])
+            self.count[e] -= 1
+            if self.tracks[e] and self.count[e] == 0:
+                self._set_arrivals(e)
+        self.startable[self.state[i]] = True
         self._next = None
 
     def advance(self, until: float) -> int:
@@ -352,6 +383,7 @@ class DecisionCore:
         for i in sorted(done):
             k = self.running[i]
             del self._ends[i]
+            del self._hist[i]
             self.moving[i] = False
             self.running[i] = -1
             self.end[i] = 0.0

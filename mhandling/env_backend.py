@@ -1,17 +1,25 @@
 """Execution backends of the handling environments: who says how long a started arc takes.
 
 The environment (:class:`mhandling.gym_env.HandlingEnv`) decides which arcs start; a
-:class:`Backend` runs them. :class:`AbstractBackend` (mode ``abstract``) gives each arc its
-duration from the domain, with no MuJoCo. Modes ``kinematic`` and ``physics`` are meant to run
-every started arc in MuJoCo through the incremental executor of :mod:`mhandling.sim` (start one
-step of one object now, advance the simulation until a started step ends, report its executed
-duration); until that executor exists, :func:`make_backend` refuses them with
-:class:`ModeUnavailableError`.
+:class:`Backend` runs them.
+
+* :class:`AbstractBackend` (mode ``abstract``, *timed*): each arc lasts its duration from the
+  domain, known when it starts; no MuJoCo.
+* :class:`KinematicBackend` (mode ``kinematic``, not timed): each started arc is one step of
+  :class:`mhandling.sim.execute.Executor` (its approach moves, then its transfer or loaded
+  move, motions planned with OMPL and run in MuJoCo's kinematic simulation); its end is the
+  executed one, known when the simulation reaches it (:meth:`KinematicBackend.advance`). A
+  step whose motion fails ends at once with the object where it was (``ok`` false). The
+  executor's busy end-effectors (a releasing arm drawing back, a mobile robot giving way)
+  are blocked for new arcs. When nothing runs, the clock jumps to the next event.
+* ``physics`` needs a physics world for the executor (``mhandling.sim.physics``), not there
+  yet: :func:`make_backend` refuses it with :class:`ModeUnavailableError`.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Protocol
+import math
+from typing import TYPE_CHECKING, Any, Protocol
 
 from mhandling.decision import Bound
 from mhandling.env_errors import ModeUnavailableError
@@ -20,16 +28,32 @@ if TYPE_CHECKING:
     from mhandling.gym_env import HandlingEnv
 
 
+#: ``(object index, end [s], ok, why not)`` of an arc that ended
+Ended = tuple[int, float, bool, str]
+
+
 class Backend(Protocol):
     """Runs the arcs that an environment starts."""
 
     mode: str
+    timed: bool  #: whether :meth:`start` knows the end time
 
     def reset(self, bound: Bound, seed: int) -> None:
         """A new episode on factory ``bound``; ``seed`` seeds every random draw of the run."""
 
     def start(self, action: int, now: float) -> float:
-        """Start arc action ``action`` at ``now`` [s]; return the time [s] it ends."""
+        """Start arc action ``action`` at ``now`` [s]; return the time [s] it ends (``inf``
+        when not known before it ends)."""
+
+    def blocked(self) -> set[int]:
+        """End-effector indices busy in the backend beyond the decision rules."""
+
+    def advance(self, until: float) -> tuple[float, list[Ended]]:
+        """Run until a started arc ends or ``until`` [s]; the time reached and what ended
+        (untimed backends only)."""
+
+    def checker(self) -> Any:
+        """An arc checker for the planner (:func:`mhandling.planner.plan_domain`), or None."""
 
     def close(self) -> None:
         """Release what the backend holds (simulations, viewers)."""
@@ -39,6 +63,7 @@ class AbstractBackend:
     """Durations are the arcs' estimates: the fast mode for learning."""
 
     mode = "abstract"
+    timed = True
 
     def __init__(self) -> None:
         self._duration: list[float] = []
@@ -49,15 +74,92 @@ class AbstractBackend:
     def start(self, action: int, now: float) -> float:
         return now + self._duration[action]
 
+    def blocked(self) -> set[int]:
+        return set()
+
+    def advance(self, until: float) -> tuple[float, list[Ended]]:
+        raise NotImplementedError("a timed backend knows its ends at start")
+
+    def checker(self) -> Any:
+        return None
+
     def close(self) -> None:
         pass
+
+
+class KinematicBackend:
+    """Arcs executed one by one in MuJoCo by :class:`mhandling.sim.execute.Executor`.
+
+    Args:
+        env: The environment (its scenario gives the scene, built once).
+        dt: Control step of the executor [s].
+    """
+
+    mode = "kinematic"
+    timed = False
+
+    def __init__(self, env: HandlingEnv, dt: float = 0.02) -> None:
+        from mhandling.sim.scene import build_scene
+
+        if env.scenario is None:
+            raise ModeUnavailableError(
+                f"mode 'kinematic' needs a scenario with a scene; {env.source} has none"
+            )
+        self.env = env
+        self.dt = dt
+        self.scene = build_scene(env.scenario)
+        self.executor: Any = None
+        self._checker: Any = None
+        tb = env.tables
+        self._ees = [{int(tb.act_src_ee[k]), int(tb.act_tgt_ee[k])} for k in range(tb.en.n_arcs)]
+
+    def reset(self, bound: Bound, seed: int) -> None:
+        from mhandling.sim.execute import Executor
+
+        self.executor = Executor(self.scene, dt=self.dt, seed=seed, replan=False)
+
+    def start(self, action: int, now: float) -> float:
+        from mhandling.plan import Step
+
+        tb = self.env.tables
+        i, source, target = tb.en.arcs[action]
+        duration = float(self.env.core.bound.duration[action])  # type: ignore[union-attr]
+        self.executor.start_step(tb.en.objects[i], Step(source, target, now, now + duration))
+        return math.inf
+
+    def blocked(self) -> set[int]:
+        index = self.env.tables.ee_index
+        return {index[ee] for ee in self.executor._busy() if ee in index}
+
+    def action_blocked(self, action: int, busy: set[int]) -> bool:
+        return bool(self._ees[action] & busy)
+
+    def advance(self, until: float) -> tuple[float, list[Ended]]:
+        ex = self.executor
+        index = {name: i for i, name in enumerate(self.env.tables.en.objects)}
+        done = ex.run_until_step_done(until)
+        if not done and until < math.inf and ex.t < until:
+            ex.t = until  # nothing runs: the clock jumps to the next event
+        return ex.t, [(index[d.object], float(d.step.end), d.ok, d.failure) for d in done]
+
+    def checker(self) -> Any:
+        if self._checker is None:
+            from mhandling.sim.cartesian import make_checker
+
+            self._checker = make_checker(self.scene)
+        return self._checker
+
+    def close(self) -> None:
+        self.executor = None
 
 
 def make_backend(mode: str, env: HandlingEnv) -> Backend:
     """The backend of ``mode``; raise :class:`ModeUnavailableError` for one not available."""
     if mode == "abstract":
         return AbstractBackend()
+    if mode == "kinematic":
+        return KinematicBackend(env)
     raise ModeUnavailableError(
-        f"mode {mode!r} is not available yet: it needs the incremental Executor of "
-        "mhandling.sim.execute, which is not on this branch; use mode 'abstract'"
+        f"mode {mode!r} is not available yet: the executor of mhandling.sim.execute has no "
+        "physics world yet (mhandling.sim.physics); use mode 'abstract' or 'kinematic'"
     )

@@ -3,9 +3,13 @@
 For each registered environment, in ``abstract`` mode on the unwrapped environment (no
 Gymnasium checker wrappers): steps per second of a uniformly random policy over the allowed
 actions (the mask computed at every step, the sampling included), and steps per second of the
-expert (its planning at every reset included), with its mean makespan. ``kinematic`` decisions
-per second are reported once that mode is available. Each figure runs for about ``seconds``
-seconds of wall time on one core.
+expert (its planning at every reset included), with its mean makespan. In ``kinematic`` mode:
+arcs that the expert started per second of wall time (each one's motions planned with OMPL
+and run in MuJoCo; the scene built once beforehand, the expert's planning with the kinematic
+check at reset included), and how the episode went (``done`` with its executed makespan, or
+where it stopped: truncated, or out of wall time); environments without a scene have none.
+Each figure runs for about ``seconds`` seconds of wall time (the kinematic one up to five
+times that) on one core.
 """
 
 from __future__ import annotations
@@ -30,7 +34,8 @@ class EnvBench:
     random_steps_per_s: float
     expert_steps_per_s: float
     expert_makespan: float
-    kinematic: str
+    kinematic_arcs_per_s: float | None
+    kinematic: str  #: outcome of the kinematic episode
 
 
 def _steps_per_second(env: Any, act: Any, seconds: float, seed: int) -> tuple[float, list[float]]:
@@ -63,13 +68,27 @@ def bench_one(env_id: str, seconds: float = 1.0, seed: int = 0) -> EnvBench:
     )
     expert = ExpertPolicy(env)
     expert_rate, makespans = _steps_per_second(env, expert.action, seconds, seed)
-    try:
-        gym.make(env_id, mode="kinematic")
-        kinematic = "available"
-    except ModeUnavailableError:
-        kinematic = "n/a yet"
     mean = float(np.mean(makespans)) if makespans else float("nan")
-    return EnvBench(env_id, random_rate, expert_rate, mean, kinematic)
+    try:
+        kin: Any = gym.make(env_id, mode="kinematic").unwrapped
+    except ModeUnavailableError:
+        return EnvBench(env_id, random_rate, expert_rate, mean, None, "no scene")
+    kin_expert = ExpertPolicy(kin)
+    t0 = time.perf_counter()
+    kin.reset(seed=seed)
+    info: dict[str, Any] = {}
+    while time.perf_counter() - t0 < 5 * seconds or not kin.core.history:
+        _, _, terminated, truncated, info = kin.step(kin_expert.action())
+        if terminated or truncated:
+            break
+    rate = len(kin.core.history) / (time.perf_counter() - t0)
+    n = len(kin.enumeration.objects)
+    if "makespan" in info:
+        outcome = f"done, {info['makespan']:.1f} s"
+    else:
+        outcome = f"stopped at {kin.core.t:.1f} s, {int(kin.core.delivered.sum())}/{n}"
+    kin.close()
+    return EnvBench(env_id, random_rate, expert_rate, mean, rate, outcome)
 
 
 def bench_env(
@@ -83,9 +102,9 @@ def bench_env(
     from mhandling.registration import env_ids as registered
 
     console = console or Console()
-    table = Table(title="mhandling/<env>: abstract steps/s, one core, unwrapped")
-    for col in ("env", "random/s", "expert/s", "makespan [s]", "kinematic/s"):
-        table.add_column(col, justify="left" if col in ("env", "kinematic/s") else "right")
+    table = Table(title="mhandling/<env>: steps (decisions) per second, one core, unwrapped")
+    for col in ("env", "random/s", "expert/s", "makespan [s]", "kin. arcs/s", "kinematic"):
+        table.add_column(col, justify="left" if col in ("env", "kinematic") else "right")
     out = []
     for env_id in env_ids or registered():
         r = bench_one(env_id, seconds, seed)
@@ -95,6 +114,7 @@ def bench_env(
             f"{r.random_steps_per_s:,.0f}",
             f"{r.expert_steps_per_s:,.0f}",
             f"{r.expert_makespan:.2f}",
+            "-" if r.kinematic_arcs_per_s is None else f"{r.kinematic_arcs_per_s:,.0f}",
             r.kinematic,
         )
     console.print(table)

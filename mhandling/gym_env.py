@@ -202,7 +202,6 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self.invalid_penalty = float(invalid_penalty)
         self.planner = planner
         self.width, self.height = int(width), int(height)
-        self.backend: Backend = make_backend(mode, self)
         self.enumeration = enumeration
         self.tables = Tables(enumeration)
         self.core = DecisionCore(self.tables)
@@ -219,6 +218,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self._steps = 0
         self._n_delivered = 0
         self._renderer: Any = None
+        self.backend: Backend = make_backend(mode, self)
 
     def _draw(self) -> Bound:
         """The factory of the next episode (a fixed one here)."""
@@ -253,18 +253,22 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self._steps += 1
         invalid = False
         reward = 0.0
+        failed: list[str] = []
         if a == self.wait_action:
-            nxt = core.next_event()
-            if nxt == math.inf:
+            if self.backend.timed:
+                event = core.next_event()
+                nxt = None if event == math.inf else min(event, self.time_limit)
+            else:
+                nxt = self._advance_backend(failed)
+            if nxt is None:
                 invalid = True
             else:
-                nxt = min(nxt, self.time_limit)
                 reward = core.t - nxt
                 delivered = core.advance(nxt)
                 if delivered:
                     self._n_delivered += delivered
                     reward += self.delivery_bonus * delivered
-        elif core.can_start(a):
+        elif core.can_start(a) and not self._blocked(a):
             core.start(a, self.backend.start(a, core.t))
         else:
             invalid = True
@@ -276,10 +280,12 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         if not terminated:
             if core.t >= self.time_limit - TOL or self._steps >= self.max_steps:
                 truncated = True
-            elif not core.moving.any() and core.next_event() == math.inf:
+            elif not self._wait_possible():
                 stuck = not core.arc_mask().any()
                 truncated = stuck
         info = self._info(invalid)
+        if failed:
+            info["failed"] = failed
         if terminated or truncated:
             if terminated:
                 info["makespan"] = core.makespan
@@ -292,10 +298,44 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
     def action_masks(self) -> np.ndarray:
         """Allowed actions now, one boolean per action (wait is last). Never all false: when
         nothing can happen wait stays allowed (and is refused)."""
+        arcs = self.core.arc_mask()
+        if not self.backend.timed:
+            busy = self.backend.blocked()
+            if busy:
+                tb = self.tables
+                ids = list(busy)
+                arcs &= ~(np.isin(tb.act_src_ee, ids) | np.isin(tb.act_tgt_ee, ids))
+        return np.append(arcs, self._wait_possible() or not arcs.any())
+
+    def _wait_possible(self) -> bool:
         core = self.core
-        arcs = core.arc_mask()
-        wait = core.next_event() < math.inf or not arcs.any()
-        return np.append(arcs, wait)
+        if core.next_event() < math.inf:
+            return True
+        return not self.backend.timed and (bool(core.moving.any()) or bool(self.backend.blocked()))
+
+    def _blocked(self, a: int) -> bool:
+        if self.backend.timed:
+            return False
+        busy = self.backend.blocked()
+        tb = self.tables
+        return bool(busy) and bool({int(tb.act_src_ee[a]), int(tb.act_tgt_ee[a])} & busy)
+
+    def _advance_backend(self, failed: list[str]) -> float | None:
+        """Run an untimed backend to the next end of an arc (or event); the time reached, or
+        None when nothing can happen. Failed arcs are undone and named in ``failed``."""
+        core = self.core
+        if not self._wait_possible():
+            return None
+        until = min(core.next_event(), self.time_limit)
+        t, ended = self.backend.advance(until)
+        for i, end, ok, why in ended:
+            if ok:
+                core.set_end(i, end)
+            else:
+                _, src, tgt = self.enumeration.arcs[core.running[i]]
+                failed.append(f"{self.enumeration.objects[i]}: {src} -> {tgt}: {why}")
+                core.abort(i)
+        return max(t, core.t)
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:

@@ -322,10 +322,9 @@ def test_scenario_without_objects_is_refused(tmp_path) -> None:
         HandlingEnv(str(tmp_path / "empty.json"))
 
 
-@pytest.mark.parametrize("mode", ["kinematic", "physics"])
-def test_motion_modes_say_they_are_not_available_yet(mode: str) -> None:
+def test_physics_mode_says_it_is_not_available_yet() -> None:
     with pytest.raises(ModeUnavailableError, match="not available yet"):
-        gym.make("mhandling/TwoArmsTwoMobiles-v0", mode=mode)
+        gym.make("mhandling/TwoArmsTwoMobiles-v0", mode="physics")
 
 
 def test_human_rendering_needs_a_display(monkeypatch) -> None:

@@ -170,5 +170,6 @@ def test_bench_env_reports_its_figures() -> None:
     console = Console(record=True, width=100)
     (r,) = bench_env(["mhandling/TwoArmsTwoMobiles-v0"], seconds=0.05, console=console)
     assert r.random_steps_per_s > 0 and r.expert_steps_per_s > 0
-    assert r.expert_makespan == 25.0 and r.kinematic == "n/a yet"
+    assert r.expert_makespan == 25.0
+    assert r.kinematic_arcs_per_s is not None and r.kinematic_arcs_per_s > 0
     assert "TwoArmsTwoMobiles-v0" in console.export_text()

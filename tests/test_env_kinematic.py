@@ -1,0 +1,65 @@
+"""The environments in kinematic mode: each started arc is a step of the MuJoCo executor."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mhandling
+from mhandling.env_errors import ModeUnavailableError
+from mhandling.gym_env import HandlingEnv, RandomFactoryEnv
+
+
+def run(env: gym.Env, steps: int, seed: int = 0) -> list[tuple]:
+    expert = mhandling.ExpertPolicy(env)
+    obs, _ = env.reset(seed=seed)
+    out = []
+    for _ in range(steps):
+        a = int(expert.predict(obs)[0])
+        obs, r, term, trunc, info = env.step(a)
+        out.append((a, obs.tobytes(), r, term, trunc, info.get("failed")))
+        if term or trunc:
+            break
+    return out
+
+
+def test_started_arcs_run_in_mujoco_with_their_executed_durations() -> None:
+    env = HandlingEnv("dual_arm_table", mode="kinematic")
+    run(env, 12)
+    core = env.core
+    done = [ex for ex in core.history if ex.end <= core.t]
+    assert len(done) >= 3
+    planned = [float(core.bound.duration[ex.action]) for ex in done]
+    executed = [ex.end - ex.start for ex in done]
+    assert all(e > 0 for e in executed)
+    assert executed != pytest.approx(planned)  # the motions, not the estimates, set the time
+    # the executor and the environment agree on where every object is
+    states = env.backend.executor.state
+    for i, name in enumerate(env.enumeration.objects):
+        assert states[name] == env.tables.state_of[core.state[i]]
+
+
+def test_a_failed_motion_leaves_the_object_where_it_was() -> None:
+    env = HandlingEnv("dual_arm_table", mode="kinematic")
+    steps = run(env, 40)
+    failures = [f for *_, f in steps if f]
+    assert failures, "the left arm's reach into the right arm's workspace collides"
+    assert "in collision" in failures[0][0]
+    core = env.core
+    for i in np.flatnonzero(~core.moving):
+        assert (
+            env.backend.executor.state[env.enumeration.objects[i]]
+            == env.tables.state_of[core.state[i]]
+        )
+
+
+def test_kinematic_runs_are_reproducible_under_a_seed() -> None:
+    a = run(HandlingEnv("two_arms_two_mobiles", mode="kinematic"), 25, seed=3)
+    b = run(HandlingEnv("two_arms_two_mobiles", mode="kinematic"), 25, seed=3)
+    assert a == b
+
+
+def test_kinematic_mode_needs_a_scene() -> None:
+    with pytest.raises(ModeUnavailableError, match="needs a scenario with a scene"):
+        RandomFactoryEnv(mode="kinematic")
