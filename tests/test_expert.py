@@ -173,3 +173,14 @@ def test_bench_env_reports_its_figures() -> None:
     assert r.expert_makespan == 25.0
     assert r.kinematic_arcs_per_s is not None and r.kinematic_arcs_per_s > 0
     assert "TwoArmsTwoMobiles-v0" in console.export_text()
+
+
+def test_readme_five_lines_run_the_expert(capsys) -> None:
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "README.md").read_text()
+    section = text.split("## Gymnasium environments", 1)[1]
+    code = section.split("```python\n", 1)[1].split("```", 1)[0]
+    assert len(code.strip().splitlines()) == 5
+    exec(compile(code, "README.md", "exec"), {})
+    assert capsys.readouterr().out.strip() == "25.0"
