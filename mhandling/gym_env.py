@@ -29,9 +29,11 @@ reaches ``time_limit`` [s], after ``max_steps`` decisions, or when nothing can h
 end also ``makespan`` [s] (terminated episodes only) and ``timeline`` (per end-effector the
 ``(object, start, end)`` of its holds, as in rule V2).
 
-**Modes**: ``abstract`` (durations of the arcs, no MuJoCo); ``kinematic`` and ``physics`` will
-run each started arc in MuJoCo through the incremental executor of :mod:`mhandling.sim` and
-raise :class:`ModeUnavailableError` until it exists.
+**Modes** (:mod:`mhandling.env_backend`): ``abstract`` (durations of the arcs, no MuJoCo);
+``kinematic`` (each started arc is one step of the MuJoCo executor; its end is the executed
+one, a failed motion leaves the object where it was and is named in ``info["failed"]``);
+``physics`` raises :class:`~mhandling.env_errors.ModeUnavailableError` until the executor has
+a physics world.
 
 **Rendering**: ``rgb_array`` draws the MuJoCo scene of the scenario offscreen with every object
 at the centre of its current workspace (between two while it is carried); environments without
@@ -170,10 +172,14 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             raise EnvConfigError(
                 f"unknown render_mode {render_mode!r}; choose one of {', '.join(RENDER_MODES)}"
             )
-        if render_mode == "human" and not (
-            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-        ):
+        display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+        if render_mode == "human" and not display:
             raise EnvConfigError("render_mode 'human' needs a display (DISPLAY is not set)")
+        # what this process can render (Gymnasium's checker tries every listed mode)
+        self.metadata = {
+            "render_modes": list(RENDER_MODES) if display else ["rgb_array"],
+            "render_fps": 4,
+        }
         from mhandling.planner import PLANNERS
 
         if planner not in PLANNERS:

@@ -105,6 +105,14 @@ def test_gymnasium_and_sb3_checkers_pass_without_warnings(env_id: str) -> None:
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
+def test_gymnasium_checker_passes_with_rendering(env_id: str) -> None:
+    env = gym.make(env_id, render_mode="rgb_array", width=64, height=48).unwrapped
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
 def test_seeded_runs_are_identical(env_id: str) -> None:
     a = random_rollout(gym.make(env_id), seed=7)
     b = random_rollout(gym.make(env_id), seed=7)
