@@ -76,6 +76,27 @@ def _check_number(name: str, value: object, *, low: float, integer: bool = False
         raise EnvConfigError(f"{name} must be at least {low:g}, got {value!r}")
 
 
+OPTIONS = (
+    "mode",
+    "render_mode",
+    "time_limit",
+    "max_steps",
+    "delivery_bonus",
+    "invalid_penalty",
+    "planner",
+    "width",
+    "height",
+)
+
+
+def _check_options(options: dict[str, Any]) -> None:
+    unknown = sorted(set(options) - set(OPTIONS))
+    if unknown:
+        raise EnvConfigError(
+            f"unknown argument(s) {', '.join(unknown)}; known: {', '.join(OPTIONS)}"
+        )
+
+
 class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
     """A factory as a Gymnasium environment (see the module docstring for its sections).
 
@@ -95,33 +116,9 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 4}  # noqa: RUF012 (Env API)
 
-    def __init__(
-        self,
-        scenario: str = "two_arms_two_mobiles",
-        *,
-        mode: str = "abstract",
-        render_mode: str | None = None,
-        time_limit: float | None = None,
-        max_steps: int | None = None,
-        delivery_bonus: float = 10.0,
-        invalid_penalty: float = 1.0,
-        planner: str = "sipp",
-        width: int = 480,
-        height: int = 360,
-    ) -> None:
-        EzPickle.__init__(
-            self,
-            scenario,
-            mode=mode,
-            render_mode=render_mode,
-            time_limit=time_limit,
-            max_steps=max_steps,
-            delivery_bonus=delivery_bonus,
-            invalid_penalty=invalid_penalty,
-            planner=planner,
-            width=width,
-            height=height,
-        )
+    def __init__(self, scenario: str = "two_arms_two_mobiles", **options: Any) -> None:
+        EzPickle.__init__(self, scenario, **options)
+        _check_options(options)
         if not isinstance(scenario, str | os.PathLike) or not str(scenario):
             raise EnvConfigError(f"scenario must be a scenario name or path, got {scenario!r}")
         from mhandling.inputs import load_input
@@ -133,19 +130,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self.scenario = loaded.scenario
         self.source = loaded.source
         domain = loaded.domain
-        self._configure(
-            domain,
-            Enumeration.of(domain),
-            mode=mode,
-            render_mode=render_mode,
-            time_limit=time_limit,
-            max_steps=max_steps,
-            delivery_bonus=delivery_bonus,
-            invalid_penalty=invalid_penalty,
-            planner=planner,
-            width=width,
-            height=height,
-        )
+        self._configure(domain, Enumeration.of(domain), **options)
         self._fixed = self.tables.bind(domain)
 
     # ---------------------------------------------------------------- set-up
@@ -155,17 +140,18 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         domain: Domain,
         enumeration: Enumeration,
         *,
-        mode: str,
-        render_mode: str | None,
-        time_limit: float | None,
-        max_steps: int | None,
-        delivery_bonus: float,
-        invalid_penalty: float,
-        planner: str,
-        width: int,
-        height: int,
+        mode: str = "abstract",
+        render_mode: str | None = None,
+        time_limit: float | None = None,
+        max_steps: int | None = None,
+        delivery_bonus: float = 10.0,
+        invalid_penalty: float = 1.0,
+        planner: str = "sipp",
+        width: int = 480,
+        height: int = 360,
     ) -> None:
-        """Check the arguments and build the spaces; raise :class:`EnvConfigError`."""
+        """Check the arguments (those of :class:`HandlingEnv`) and build the spaces; raise
+        :class:`EnvConfigError`."""
         if mode not in MODES:
             raise EnvConfigError(f"unknown mode {mode!r}; choose one of {', '.join(MODES)}")
         if render_mode is not None and render_mode not in RENDER_MODES:
@@ -422,7 +408,8 @@ class RandomFactoryEnv(HandlingEnv):
         n_objects: Objects in each queue (1 to 500).
         grasps_per_ee: Grasps of each end-effector (1 to 4).
         time_limit: Default ``20 * n_objects * (n_arms + 1)`` seconds.
-        Other arguments: as :class:`HandlingEnv`.
+        options: The other keyword arguments of :class:`HandlingEnv` (``mode``,
+            ``render_mode``, ``max_steps``, ``delivery_bonus``, ...).
     """
 
     def __init__(
@@ -432,32 +419,13 @@ class RandomFactoryEnv(HandlingEnv):
         n_objects: int = 3,
         grasps_per_ee: int = 2,
         *,
-        mode: str = "abstract",
-        render_mode: str | None = None,
         time_limit: float | None = None,
-        max_steps: int | None = None,
-        delivery_bonus: float = 10.0,
-        invalid_penalty: float = 1.0,
-        planner: str = "sipp",
-        width: int = 480,
-        height: int = 360,
+        **options: Any,
     ) -> None:
         EzPickle.__init__(
-            self,
-            n_arms,
-            n_mobiles,
-            n_objects,
-            grasps_per_ee,
-            mode=mode,
-            render_mode=render_mode,
-            time_limit=time_limit,
-            max_steps=max_steps,
-            delivery_bonus=delivery_bonus,
-            invalid_penalty=invalid_penalty,
-            planner=planner,
-            width=width,
-            height=height,
+            self, n_arms, n_mobiles, n_objects, grasps_per_ee, time_limit=time_limit, **options
         )
+        _check_options(options)
         for name, value, lo, hi in (
             ("n_arms", n_arms, 1, 20),
             ("n_mobiles", n_mobiles, 0, 20),
@@ -476,19 +444,7 @@ class RandomFactoryEnv(HandlingEnv):
         universe = line_universe(self.n_arms, self.n_mobiles, self.n_objects, self.grasps_per_ee)
         if time_limit is None:
             time_limit = 20.0 * self.n_objects * (self.n_arms + 1)
-        self._configure(
-            universe,
-            Enumeration.of(universe),
-            mode=mode,
-            render_mode=render_mode,
-            time_limit=time_limit,
-            max_steps=max_steps,
-            delivery_bonus=delivery_bonus,
-            invalid_penalty=invalid_penalty,
-            planner=planner,
-            width=width,
-            height=height,
-        )
+        self._configure(universe, Enumeration.of(universe), time_limit=time_limit, **options)
 
     def _draw(self) -> Bound:
         from mhandling.generate import line_factory

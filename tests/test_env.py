@@ -6,6 +6,9 @@ import pickle
 import subprocess
 import sys
 import warnings
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -14,6 +17,7 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import mhandling
+from mhandling.domain import Domain
 from mhandling.env_errors import EnvConfigError, ModeUnavailableError
 from mhandling.gym_env import HandlingEnv, RandomFactoryEnv
 from mhandling.plan import ObjectPlan, Plan, Status, Step
@@ -38,6 +42,36 @@ def random_rollout(env: gym.Env, seed: int, steps: int = 200) -> list[tuple]:
             obs, _ = env.reset()
             out.append(obs.tobytes())
     return out
+
+
+def expert_episode(
+    env: gym.Env, seed: int | None = 0
+) -> tuple[dict, float, int, mhandling.ExpertPolicy]:
+    """Run the expert to the end: the last info, the return, the steps and the policy."""
+    expert = mhandling.ExpertPolicy(env)
+    obs, _ = env.reset(seed=seed)
+    total, steps = 0.0, 0
+    while True:
+        action, _ = expert.predict(obs)
+        assert env.unwrapped.action_masks()[action], "the expert chose a masked action"
+        obs, reward, term, trunc, info = env.step(action)
+        assert not info["invalid"]
+        total += float(reward)
+        steps += 1
+        if term or trunc:
+            return info, total, steps, expert
+
+
+def domain_envs(
+    tmp_path: Path, seeds: Iterable[int], **kwargs: Any
+) -> Iterator[tuple[int, Domain, HandlingEnv]]:
+    """``(seed, domain, env)`` for the non-empty random domains of ``seeds``."""
+    for seed in seeds:
+        domain = random_domain(seed, 3)
+        if domain.objects:
+            path = tmp_path / f"d{seed}.json"
+            domain.dump(path)
+            yield seed, domain, HandlingEnv(str(path), **kwargs)
 
 
 def executed_plan(env: HandlingEnv) -> Plan:
@@ -218,13 +252,7 @@ def test_random_masked_episodes_keep_the_planner_rules(tmp_path) -> None:
     """Whatever a policy does through the mask, what runs is a valid plan (V1 to V3), on
     arbitrary factories (capacities above one, movable end-effectors of capacity two)."""
     finished = 0
-    for seed in range(16):
-        domain = random_domain(seed, 3)
-        if not domain.objects:
-            continue
-        path = tmp_path / f"d{seed}.json"
-        domain.dump(path)
-        env = HandlingEnv(str(path))
+    for seed, domain, env in domain_envs(tmp_path, range(16)):
         rng = np.random.default_rng(seed)
         for episode in range(4):
             env.reset(seed=episode)
@@ -243,13 +271,9 @@ def test_random_masked_episodes_keep_the_planner_rules(tmp_path) -> None:
 
 def test_time_limit_truncates_without_a_makespan() -> None:
     env = HandlingEnv("two_arms_two_mobiles", time_limit=5.0)
-    env.reset(seed=0)
-    expert = mhandling.ExpertPolicy(env)
-    while True:
-        _, _, term, trunc, info = env.step(expert.action())
-        if term or trunc:
-            break
-    assert trunc and not term and env.core.t == 5.0
+    info, *_ = expert_episode(env)
+    assert env.core.t == 5.0 and not info["stuck"]
+    assert "makespan" not in info and "timeline" in info
     assert "makespan" not in info and "timeline" in info
 
 
@@ -278,12 +302,7 @@ def test_stuck_episode_is_truncated(tmp_path) -> None:
 
 def test_info_carries_the_timeline_of_holds() -> None:
     env = HandlingEnv("dual_arm_table")
-    env.reset(seed=0)
-    expert = mhandling.ExpertPolicy(env)
-    while True:
-        _, _, term, trunc, info = env.step(expert.action())
-        if term or trunc:
-            break
+    info, *_ = expert_episode(env)
     timeline = info["timeline"]
     assert set(timeline) == {e.name for e in env.domain.end_effectors}
     for obj in env.domain.objects:  # every object ends held forever by its goal holder
@@ -314,6 +333,8 @@ def test_info_carries_the_timeline_of_holds() -> None:
         ("mhandling/RandomFactory-v0", {"n_arms": 0}, "n_arms"),
         ("mhandling/RandomFactory-v0", {"n_mobiles": -1}, "n_mobiles"),
         ("mhandling/RandomFactory-v0", {"n_arms": 2.5}, "n_arms"),
+        ("mhandling/RandomFactory-v0", {"speed": 2}, "unknown argument"),
+        ("mhandling/Assembly-v0", {"colour": "red"}, "unknown argument"),
     ],
 )
 def test_bad_arguments_fail_at_make(env_id: str, kwargs: dict, message: str) -> None:

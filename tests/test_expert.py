@@ -11,31 +11,13 @@ from typer.testing import CliRunner
 
 import mhandling
 from mhandling.cli import app
-from mhandling.gym_env import HandlingEnv, RandomFactoryEnv
+from mhandling.gym_env import RandomFactoryEnv
 from mhandling.plan import Status
 from mhandling.registration import env_ids
 from mhandling.rollout import load_episodes, write_rollouts
-from tests.conftest import random_domain
+from tests.test_env import domain_envs, expert_episode
 
 ENV_IDS = env_ids()
-
-
-def expert_episode(
-    env: gym.Env, seed: int | None = 0
-) -> tuple[dict, float, int, mhandling.ExpertPolicy]:
-    """Run the expert to the end: the last info, the return, the steps and the policy."""
-    expert = mhandling.ExpertPolicy(env)
-    obs, _ = env.reset(seed=seed)
-    total, steps = 0.0, 0
-    while True:
-        action, _ = expert.predict(obs)
-        assert env.unwrapped.action_masks()[action], "the expert chose a masked action"
-        obs, reward, term, trunc, info = env.step(action)
-        assert not info["invalid"]
-        total += float(reward)
-        steps += 1
-        if term or trunc:
-            return info, total, steps, expert
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -67,13 +49,7 @@ def test_expert_on_random_factories(n_arms: int, n_mobiles: int, n_objects: int)
 def test_expert_on_arbitrary_domains(planner: str, tmp_path) -> None:
     """Release times, tables of capacity two and three, movable end-effectors of capacity two."""
     checked = 0
-    for seed in range(30):
-        domain = random_domain(seed, 3)
-        if not domain.objects:
-            continue
-        path = tmp_path / f"d{seed}.json"
-        domain.dump(path)
-        env = HandlingEnv(str(path), planner=planner)
+    for seed, _, env in domain_envs(tmp_path, range(30), planner=planner):
         env.reset(seed=0)
         plan = mhandling.ExpertPolicy(env).replan()
         if any(o.status is not Status.PLANNED for o in plan.objects):
