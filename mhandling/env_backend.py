@@ -12,6 +12,8 @@ The environment (:class:`mhandling.gym_env.HandlingEnv`) decides which arcs star
   step whose motion fails ends at once with the object where it was (``ok`` false). The
   executor's busy end-effectors (a releasing arm drawing back, a mobile robot giving way)
   are blocked for new arcs. When nothing runs, the clock jumps to the next event.
+* Failure rules (``failures``, :mod:`mhandling.sim.failures`) are handed to the executor,
+  seeded per episode.
 * ``physics`` needs a physics world for the executor (``mhandling.sim.physics``), not there
   yet: :func:`make_backend` refuses it with :class:`ModeUnavailableError`.
 """
@@ -22,7 +24,7 @@ import math
 from typing import TYPE_CHECKING, Any, Protocol
 
 from mhandling.decision import Bound
-from mhandling.env_errors import ModeUnavailableError
+from mhandling.env_errors import EnvConfigError, ModeUnavailableError
 
 if TYPE_CHECKING:
     from mhandling.gym_env import HandlingEnv
@@ -105,8 +107,14 @@ class KinematicBackend:
             raise ModeUnavailableError(
                 f"mode 'kinematic' needs a scenario with a scene; {env.source} has none"
             )
+        from mhandling.sim.failures import FailureSpecError, parse_rule
+
         self.env = env
         self.dt = dt
+        try:
+            self.rules = tuple(parse_rule(text) for text in env.failures)
+        except FailureSpecError as exc:
+            raise EnvConfigError(f"failures: {exc}") from exc
         self.scene = build_scene(env.scenario)
         self.executor: Any = None
         self._checker: Any = None
@@ -116,7 +124,9 @@ class KinematicBackend:
     def reset(self, bound: Bound, seed: int) -> None:
         from mhandling.sim.execute import Executor
 
-        self.executor = Executor(self.scene, dt=self.dt, seed=seed, replan=False)
+        self.executor = Executor(
+            self.scene, dt=self.dt, seed=seed, replan=False, failures=self.rules
+        )
 
     def start(self, action: int, now: float) -> float:
         from mhandling.plan import Step

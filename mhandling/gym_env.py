@@ -86,6 +86,7 @@ OPTIONS = (
     "planner",
     "width",
     "height",
+    "failures",
 )
 
 
@@ -112,6 +113,9 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         invalid_penalty: Cost of a refused action (non-negative).
         planner: Planner of the expert policy (``sipp`` or ``paper``).
         width, height: Size of ``rgb_array`` frames [pixels].
+        failures: Failure rules injected into the motions (kinematic mode), written as for
+            ``mhandling run --fail`` (``ee=M1,after=3``; :mod:`mhandling.sim.failures`); their
+            draws are seeded by ``reset(seed=...)``.
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 4}  # noqa: RUF012 (Env API)
@@ -149,6 +153,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         planner: str = "sipp",
         width: int = 480,
         height: int = 360,
+        failures: tuple[str, ...] | list[str] = (),
     ) -> None:
         """Check the arguments (those of :class:`HandlingEnv`) and build the spaces; raise
         :class:`EnvConfigError`."""
@@ -194,6 +199,11 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self.invalid_penalty = float(invalid_penalty)
         self.planner = planner
         self.width, self.height = int(width), int(height)
+        if isinstance(failures, str) or not all(isinstance(f, str) for f in failures):
+            raise EnvConfigError(f"failures must be a list of rule strings, got {failures!r}")
+        if failures and mode == "abstract":
+            raise EnvConfigError("failures are injected into motions: use mode 'kinematic'")
+        self.failures = tuple(failures)
         self.enumeration = enumeration
         self.tables = Tables(enumeration)
         self.core = DecisionCore(self.tables)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import mhandling
-from mhandling.env_errors import ModeUnavailableError
+from mhandling.env_errors import EnvConfigError, ModeUnavailableError
 from mhandling.gym_env import HandlingEnv, RandomFactoryEnv
 
 
@@ -63,3 +63,28 @@ def test_kinematic_runs_are_reproducible_under_a_seed() -> None:
 def test_kinematic_mode_needs_a_scene() -> None:
     with pytest.raises(ModeUnavailableError, match="needs a scenario with a scene"):
         RandomFactoryEnv(mode="kinematic")
+
+
+def test_injected_failures_are_seeded_and_leave_the_object_in_place() -> None:
+    def failed(seed: int) -> list[str]:
+        env = HandlingEnv(
+            "two_arms_two_mobiles", mode="kinematic", failures=["ee=KL,probability=0.5,times=0"]
+        )
+        return [f[0] for *_, f in run(env, 15, seed=seed) if f]
+
+    first = failed(1)
+    assert first and all("injected failure" in f for f in first)
+    assert failed(1) == first
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"mode": "kinematic", "failures": ["ee=KL,when=3"]}, "failures"),
+        ({"mode": "kinematic", "failures": "ee=KL"}, "list of rule strings"),
+        ({"failures": ["ee=KL"]}, "use mode 'kinematic'"),
+    ],
+)
+def test_bad_failure_rules_fail_at_make(kwargs: dict, message: str) -> None:
+    with pytest.raises(EnvConfigError, match=message):
+        gym.make("mhandling/TwoArmsTwoMobiles-v0", **kwargs)
