@@ -122,6 +122,11 @@ SAME_Q = 1e-4
 DEFAULT_HANDLING = 1.0
 #: how far [m] an arm draws its gripper back along its approach after releasing an object
 RETREAT = 0.08
+#: a move whose goal is taken by a robot or an object that will move away waits, trying again
+#: every WAIT_STEP [s] ...
+WAIT_STEP = 0.5
+#: ... for at most this long [s] before it fails
+WAIT_LIMIT = 120.0
 #: replans per run at most (each removes at least one arc, so this only bounds the work)
 MAX_REPLANS = 50
 
@@ -329,10 +334,12 @@ class _Task:
 
 @dataclass(frozen=True)
 class _Queued:
-    """An action waiting for its end-effector; ``k`` is its step's index when known."""
+    """An action waiting for its end-effector; ``k`` is its step's index when known, ``group``
+    the command it was dispatched with."""
 
     action: Action
     k: int | None = None
+    group: int = -1
 
 
 @dataclass
@@ -449,6 +456,10 @@ class Executor:
         self.queues: dict[str, deque[_Queued]] = {ee: deque() for ee in scene.end_effectors}
         self.running: dict[str, _Task] = {}
         self.moving: set[str] = set()
+        self.groups = 0  #: commands dispatched
+        self.retry_at: dict[str, float] = {}  #: a blocked move tries again then [s]
+        self.wait_since: dict[str, float] = {}  #: since when a blocked move waits [s]
+        self.radii: dict[str, float] = {}  #: footprint radii of mobile robots [m]
         self.pending: _Failure | None = None
         self.removed: dict[str, set[tuple[State, State]]] = {}
         self.broken: set[str] = set()
@@ -618,8 +629,15 @@ class Executor:
                     continue
                 if self.pending is not None and not self._completes_transfer(q[0]):
                     continue
+                if self.retry_at.get(ee, -1.0) > self.t + 1e-9:
+                    continue
                 item = q.popleft()
-                task = self._start(item)
+                started = self._start(item)
+                if started is None:  # its goal is taken for now: try again later
+                    q.appendleft(item)
+                    self.retry_at[ee] = self.t + WAIT_STEP
+                    continue
+                task = started
                 self.running[ee] = task
                 self._say(f"{'skip' if task.skipped else 'start'} {item.action}")
                 changed = True
@@ -633,8 +651,9 @@ class Executor:
                 cmd = stream[0]
                 if any(q.action.ee in self.running or self.queues[q.action.ee] for q in cmd):
                     break
+                self.groups += 1
                 for q in cmd:
-                    self.queues[q.action.ee].append(q)
+                    self.queues[q.action.ee].append(replace(q, group=self.groups))
                 self.moving = {q.action.ee for q in cmd if q.action.type is ActionType.MOVE} | {
                     ee for ee, task in self.running.items() if task.traj is not None
                 }
@@ -766,7 +785,9 @@ class Executor:
         other = self.running.get(partner)
         return other is not None and other.action.type is ActionType.MOVE and other.traj is not None
 
-    def _start(self, item: _Queued) -> _Task:
+    def _start(self, item: _Queued) -> _Task | None:
+        """Start ``item`` now; None when it is a move whose goal is taken by something that
+        will move away (it waits, see :meth:`_blocked`)."""
         a, t = item.action, self.t
         if a.object in self.failed:
             return self._skipped(item)
@@ -782,16 +803,56 @@ class Executor:
                 if a.type is ActionType.UNGRASP and self.scene.end_effectors[a.ee].active:
                     self._add_retreat(task)
                 return task
-            rule = self.injector.check(a, step, t)
+            rule = None if a.ee in self.wait_since else self.injector.check(a, step, t)
             if rule is not None:
                 self._fail(item, k, f"injected failure ({rule})", rule)
                 return self._skipped(item)
-            task = self._start_move(a, k, step, t)
+            try:
+                task = self._start_move(a, k, step, t, item.group)
+            except MotionError as e:
+                since = self.wait_since.setdefault(a.ee, t)
+                if self._blocked(e, a) and t - since < WAIT_LIMIT:
+                    if since == t:
+                        self._say(f"wait {a}: {e}")
+                    return None
+                raise
+            self.wait_since.pop(a.ee, None)
             task.direct = item.k is not None
             return task
         except MotionError as e:
+            self.wait_since.pop(a.ee, None)
             self._fail(item, k, str(e), None)
             return self._skipped(item)
+
+    def _blocked(self, error: MotionError, a: Action) -> bool:
+        """Whether ``error`` says that the goal of ``a`` is taken only by robots or objects
+        that will move away: other mobile robots or arms, objects they hold, objects with
+        handling still to come."""
+        if not error.cause.startswith("the goal") or not error.contacts:
+            return False
+        ees, objs = self.scene.end_effectors, self.scene.objects
+        seen = set()
+        for contact in error.contacts:
+            for label in contact.rsplit(" (", 1)[0].split(" ~ "):
+                seen.add(label.split("/", 1)[0])
+        seen -= {a.ee, a.object}
+        if not seen:
+            return False
+        for name in seen:
+            if name in ees:
+                if not (ees[name].active or ees[name].kind == "mobile"):
+                    return False
+            elif name in objs:
+                holder = self.world.holder_of(name)
+                carried = holder is not None and (
+                    ees[holder].active or ees[holder].kind == "mobile"
+                )
+                goal = self.domain.object(name).goal
+                if not carried and (name in self.failed or self.state[name] == goal):
+                    return False
+            else:
+                return False
+        return True
 
     def _skipped(self, item: _Queued) -> _Task:
         self.actions.append(ExecutedAction(item.action, self.t, self.t, skipped=True))
@@ -865,7 +926,7 @@ class Executor:
         task.traj, task.qadr, task.delay = traj, qadr, task.duration
         task.duration += traj.duration
 
-    def _start_move(self, a: Action, k: int, step: Step, t: float) -> _Task:
+    def _start_move(self, a: Action, k: int, step: Step, t: float, group: int = -1) -> _Task:
         conv = self._conv(a.object, k)
         if not conv.ok:
             raise MotionError(a.ee, f"step not convertible: {conv.reason}")
@@ -897,7 +958,8 @@ class Executor:
             path = JointPath(joints, path.waypoints)
         elif set(joints) == set(_base(a.ee)):
             q1 = np.array([q1[joints.index(j)] for j in _base(a.ee)])
-            view, exclude = self.base_view(a.ee)
+            self._check_heading(a.ee, q1)
+            view, exclude = self.base_view(a.ee, group)
             if not a.loaded:  # the object it goes to take will sit on its tray
                 exclude = (*exclude, a.object)
             try:
@@ -918,15 +980,22 @@ class Executor:
 
     # ---- mobile robots
 
-    def base_view(self, ee: str) -> tuple[mujoco.MjData, tuple[str, ...]]:
+    def base_view(self, ee: str, group: int = -1) -> tuple[mujoco.MjData, tuple[str, ...]]:
         """Where the scene stands for planning a base motion of ``ee``, and what to leave
         out: a mobile robot already driving is an obstacle where it is halfway through its
-        drive (one giving way: where it parks); one about to drive is left out, and so are
-        the objects on the trays of both and of ``ee``."""
+        drive (one giving way: where it parks); one about to drive in the same command
+        (``group``) is left out, and so are the objects on the trays of both and
+        of ``ee``."""
         exclude = [o for o, h in self.world.holders.items() if h.ee == ee]
         view = mujoco.MjData(self.scene.model)
         view.qpos[:] = self.world.data.qpos
-        for e in self.moving | {e for e, task in self.running.items() if task.parking}:
+        about = {
+            e
+            for e, q in self.queues.items()
+            if q and group >= 0 and q[0].group == group and q[0].action.type is ActionType.MOVE
+        }
+        driving = {e for e, task in self.running.items() if task.traj is not None}
+        for e in about | driving:
             if e == ee or self.scene.end_effectors[e].kind != "mobile":
                 continue
             task = self.running.get(e)
@@ -939,6 +1008,35 @@ class Executor:
                 view.qpos[i] = v
         mujoco.mj_forward(self.scene.model, view)
         return view, tuple(exclude)
+
+    def _radius(self, ee: str) -> float:
+        """The radius [m] of mobile robot ``ee``'s footprint."""
+        if ee not in self.radii:
+            fp = base_footprint(self.scene, self.world.data, ee, spacing=0.05)
+            self.radii[ee] = fp.radius
+        return self.radii[ee]
+
+    def _check_heading(self, ee: str, goal: np.ndarray) -> None:
+        """Refuse a base goal near where another mobile robot's running drive ends.
+
+        Raises:
+            MotionError: "the goal pose ..." naming that robot (so the move waits for it).
+        """
+        for e, task in self.running.items():
+            info = self.scene.end_effectors[e]
+            if e == ee or info.kind != "mobile" or task.traj is None or task.parking:
+                continue
+            end = task.traj.sample(task.traj.duration)
+            joints = list(task.traj.joints)
+            if not all(j in joints for j in _base(e)[:2]):
+                continue
+            xy = np.array([end[joints.index(j)] for j in _base(e)[:2]])
+            if float(np.linalg.norm(xy - goal[:2])) < self._radius(ee) + self._radius(e):
+                raise MotionError(
+                    ee,
+                    f"the goal pose ({goal[0]:.2f} m, {goal[1]:.2f} m) is where {e} is heading",
+                    (e,),
+                )
 
     def idle(self, ee: str) -> bool:
         """Whether mobile robot ``ee`` has no running and no queued action."""
