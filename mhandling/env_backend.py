@@ -139,7 +139,7 @@ class KinematicBackend:
 
     def blocked(self) -> set[int]:
         index = self.env.tables.ee_index
-        return {index[ee] for ee in self.executor._busy() if ee in index}
+        return {index[ee] for ee in self.executor.busy() if ee in index}
 
     def action_blocked(self, action: int, busy: set[int]) -> bool:
         return bool(self._ees[action] & busy)
@@ -147,9 +147,7 @@ class KinematicBackend:
     def advance(self, until: float) -> tuple[float, list[Ended]]:
         ex = self.executor
         index = {name: i for i, name in enumerate(self.env.tables.en.objects)}
-        done = ex.run_until_step_done(until)
-        if not done and until < math.inf and ex.t < until:
-            ex.t = until  # nothing runs: the clock jumps to the next event
+        done = ex.run_until_step_done(until)  # nothing running: the clock goes to ``until``
         return ex.t, [(index[d.object], float(d.step.end), d.ok, d.failure) for d in done]
 
     def checker(self) -> Any:

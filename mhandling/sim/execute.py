@@ -531,8 +531,15 @@ class Executor:
         while not self.finished and (self.running or self._waiting()) and self.t < until:
             self._advance()
             self._settle_instant()
+        idle = not (self.finished or self.running or self._waiting())
+        if idle and self.t < until < math.inf:
+            self.t = until  # nothing runs: the clock goes on to ``until``
         out, self.finished = self.finished, []
         return out
+
+    def busy(self) -> set[str]:
+        """The end-effectors with an action running, queued or dispatched."""
+        return self._busy()
 
     def report(self) -> RunReport:
         """The run's report as it stands."""
