@@ -20,7 +20,7 @@
       <default class="collision">
         <geom group="3" density="0" type="box"/>
         <default class="pallet">
-          <geom friction="0.8 0.01 0.001"/>
+          <geom friction="0.8 0.01 0.01" margin="0.001"/>
         </default>
       </default>
     </default>

@@ -21,7 +21,7 @@
       <default class="collision">
         <geom group="3" density="0"/>
         <default class="tray">
-          <geom type="box" friction="0.8 0.01 0.001"/>
+          <geom type="box" friction="0.8 0.01 0.01" margin="0.001"/>
         </default>
       </default>
       <default class="wheel">

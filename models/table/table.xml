@@ -11,7 +11,7 @@
         <geom group="2" contype="0" conaffinity="0" density="0"/>
       </default>
       <default class="collision">
-        <geom group="3" density="0" type="box"/>
+        <geom group="3" density="0" type="box" margin="0.001"/>
       </default>
     </default>
   </default>

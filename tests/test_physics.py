@@ -1,0 +1,263 @@
+"""The physics world (mhandling.sim.physics): tracking, grasps, objects riding on holders."""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from mhandling.plan import Plan
+from mhandling.resources import bundled_scenarios
+from mhandling.scenario import load_scenario
+from mhandling.sim import names
+from mhandling.sim.cartesian import Pose, StepConversion, convert_step, plan_with_kinematics
+from mhandling.sim.motion import JointPath, plan_arm, plan_base, time_parameterize
+from mhandling.sim.physics import (
+    GRASP_REACH,
+    REST_TIME,
+    SETTLE_TIME,
+    GraspError,
+    PhysicsWorld,
+)
+from mhandling.sim.scene import GRIPPER_OPEN, Scene, build_scene
+
+DT = 0.02
+
+#: tracking bounds asserted below, at the end of every control step
+ARM_BOUND = 0.01  # rad
+BASE_BOUND = 0.005  # m
+YAW_BOUND = 0.01  # rad
+
+
+@functools.cache
+def _planned(name: str) -> tuple[Plan, Scene]:
+    plan, scene, _ = plan_with_kinematics(load_scenario(bundled_scenarios()[name]))
+    return plan, scene
+
+
+@functools.cache
+def _scene(name: str) -> Scene:
+    return build_scene(load_scenario(bundled_scenarios()[name]))
+
+
+def _qadr(scene: Scene, joints: list[str] | tuple[str, ...]) -> list[int]:
+    m = scene.model
+    return [int(m.jnt_qposadr[m.joint(j).id]) for j in joints]
+
+
+def _track(world: PhysicsWorld, path: JointPath, hold: float = 0.5) -> float:
+    """Run ``path`` timed by ``time_parameterize``, then hold its end for ``hold`` s; the
+    largest joint error from the trajectory at the end of a control step."""
+    traj = time_parameterize(path)
+    qadr = _qadr(world.scene, path.joints)
+    t, worst = 0.0, 0.0
+    while t < traj.duration + hold:
+        t += DT
+        world.set_joint_targets(qadr, traj.sample(t), traj.velocity(t))
+        world.step(DT)
+        q = world.data.qpos[qadr]
+        worst = max(worst, float(np.max(np.abs(q - traj.sample(t)))))
+    return worst
+
+
+def _arm_to(world: PhysicsWorld, ee: str, q: np.ndarray, **kw: object) -> float:
+    path = plan_arm(world.scene, world.data, ee, q, **kw)  # type: ignore[arg-type]
+    return _track(world, JointPath(tuple(names.arm_joints(ee)), path.waypoints))
+
+
+def _relative(world: PhysicsWorld, obj: str, site: str) -> tuple[np.ndarray, np.ndarray]:
+    """``obj``'s position and rotation in the frame of ``site``."""
+    s = world.data.site(site)
+    rot = s.xmat.reshape(3, 3)
+    pose = world.object_pose(obj)
+    return rot.T @ (pose.pos - s.xpos), rot.T @ pose.matrix
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.arccos(np.clip((np.trace(a.T @ b) - 1.0) / 2.0, -1.0, 1.0)))
+
+
+def _put_on(world: PhysicsWorld, obj: str, site: str, offset: tuple[float, float]) -> None:
+    """Set ``obj`` upright on the surface at ``site`` (its body origin is its bottom)."""
+    m, d = world.model, world.data
+    a = int(m.jnt_qposadr[m.joint(world.scene.objects[obj].joint).id])
+    d.qpos[a : a + 3] = d.site(site).xpos + np.array([*offset, 1e-4])
+    d.qpos[a + 3 : a + 7] = [1.0, 0.0, 0.0, 0.0]
+    mujoco.mj_forward(m, d)
+
+
+def _conv(name: str, obj: str, k: int) -> StepConversion:
+    plan, scene = _planned(name)
+    conv = convert_step(scene, obj, plan.object(obj).steps[k])
+    assert conv.ok, conv.reason
+    return conv
+
+
+def test_objects_rest_at_home_and_settle_quickly() -> None:
+    world = PhysicsWorld(_scene("two_arms_two_mobiles"))
+    before = {o: world.object_pose(o) for o in world.scene.objects}
+    spent = world.settle()
+    assert REST_TIME - 1e-9 <= spent < SETTLE_TIME
+    for o, pose in before.items():
+        now = world.object_pose(o)
+        assert now.distance_to(pose) < 1e-3 and now.angle_to(pose) < 0.01, o
+
+
+def test_arm_and_base_motions_are_tracked_within_bounds() -> None:
+    scene = _scene("two_arms_two_mobiles")
+    world = PhysicsWorld(scene)
+    q_grasp = np.array(_conv("two_arms_two_mobiles", "object1", 0).config("KL").q)
+    err = _arm_to(world, "KL", q_grasp, ignore_objects=("object1",))
+    assert 0.0 < err < ARM_BOUND
+    assert (
+        float(np.max(np.abs(world.data.qpos[_qadr(scene, names.arm_joints("KL"))] - q_grasp)))
+        < 1e-3
+    )
+    joints = tuple(names.base_joints("M2"))
+    q0 = world.data.qpos[_qadr(scene, joints)].copy()
+    path = plan_base(scene, world.data, "M2", q0 + np.array([0.0, -1.0, 1.2]))
+    _track(world, path)
+    track = world.tracking_error
+    assert 0.0 < track.base < BASE_BOUND
+    assert 0.0 < track.yaw < YAW_BOUND
+    assert track.arm == pytest.approx(err)
+    assert float(np.max(np.abs(world.data.qpos[_qadr(scene, joints)] - path.goal))) < 1e-3
+
+
+def test_without_velocity_feedforward_the_base_lags() -> None:
+    # the feedforward is what keeps the base within its bound: with position targets alone
+    # the PD law of the model's actuators lags by kv / kp times the speed
+    scene = _scene("two_arms_two_mobiles")
+    world = PhysicsWorld(scene)
+    joints = tuple(names.base_joints("M2"))
+    qadr = _qadr(scene, joints)
+    q0 = world.data.qpos[qadr].copy()
+    traj = time_parameterize(JointPath(joints, np.vstack([q0, q0 + np.array([0.0, -1.0, 0.0])])))
+    t, worst = 0.0, 0.0
+    while t < traj.duration:
+        t += DT
+        world.set_joint_targets(qadr, traj.sample(t))  # no velocity
+        world.step(DT)
+        worst = max(worst, float(np.max(np.abs(world.data.qpos[qadr] - traj.sample(t)))))
+    assert worst > 5 * BASE_BOUND
+
+
+def test_grasp_carry_release_and_ride_on_a_tray() -> None:
+    name = "two_arms_two_mobiles"
+    scene = _scene(name)
+    world = PhysicsWorld(scene)
+    home = world.data.qpos[_qadr(scene, names.arm_joints("KL"))].copy()
+    grasp = _conv(name, "object1", 0)
+    _arm_to(world, "KL", np.array(grasp.config("KL").q), ignore_objects=("object1",))
+    resting = world.object_pose("object1")
+    assert grasp.object_pose is not None and resting.distance_to(grasp.object_pose) < 2e-3
+    finger = _qadr(scene, [f"{names.gripper_prefix('KL')}left_finger_joint"])[0]
+    world.attach("object1", "KL", resting)
+    assert world.holders == {"object1": "KL"}
+    for _ in range(25):  # the grasp's handling time: the fingers close, the object stays
+        world.step(DT)
+    assert world.object_pose("object1").distance_to(resting) < 1e-3
+    assert float(world.data.qpos[finger]) < GRIPPER_OPEN - 0.01  # closed on the object
+    tcp = names.tcp_site("KL")
+    pos0, rot0 = _relative(world, "object1", tcp)
+
+    # carried to the left exchange area, over M1's tray: it keeps its pose in the hand
+    over_tray = _conv(name, "object1", 2)
+    _arm_to(world, "KL", np.array(over_tray.config("KL").q), held_object="object1")
+    pos1, rot1 = _relative(world, "object1", tcp)
+    assert float(np.linalg.norm(pos1 - pos0)) < 2e-3 and _angle(rot0, rot1) < 0.02
+    target = over_tray.object_pose
+    assert target is not None
+    world.release("object1", "M1", target)
+    assert world.holders == {}
+    ((obj, jump),) = world.release_jumps
+    assert obj == "object1" and jump < 5e-3
+    for _ in range(25):
+        world.step(DT)
+    assert float(world.data.qpos[finger]) > GRIPPER_OPEN - 2e-3  # open again
+    on_tray = world.object_pose("object1")
+    assert on_tray.distance_to(target) < 2e-3 and on_tray.angle_to(target) < math.radians(1)
+
+    # the arm withdraws, M1 drives off with the object on its tray
+    _arm_to(world, "KL", home)
+    tray = scene.end_effectors["M1"].hold_site
+    pos2, rot2 = _relative(world, "object1", tray)
+    joints = tuple(names.base_joints("M1"))
+    q0 = world.data.qpos[_qadr(scene, joints)].copy()
+    path = plan_base(scene, world.data, "M1", q0 + np.array([0.6, -1.0, 1.0]), exclude=("object1",))
+    _track(world, path)
+    world.settle()
+    pos3, rot3 = _relative(world, "object1", tray)
+    assert float(np.linalg.norm(pos3 - pos2)) < 3e-3 and _angle(rot2, rot3) < 0.02
+    assert world.tracking_error.base < BASE_BOUND
+
+
+@pytest.mark.parametrize("scenario", ["simple_factory", "assembly_chain"])
+def test_objects_do_not_slide_or_roll_on_moving_holders(scenario: str) -> None:
+    # a cylinder, a ball and a box on a mobile robot's tray (simple_factory) and a ball on a
+    # conveyor's pallet (assembly_chain), driven at the planned limits
+    scene = _scene(scenario)
+    world = PhysicsWorld(scene)
+    mover = next(e for e, i in scene.end_effectors.items() if i.kind in ("mobile", "conveyor"))
+    site = scene.end_effectors[mover].hold_site
+    if scenario == "simple_factory":
+        riders = {"cylinder": (0.0, 0.13), "ball": (0.0, 0.0), "box": (0.0, -0.13)}
+    else:
+        ball = next(o for o, i in scene.objects.items() if i.model == "ball")
+        riders = {ball: (0.0, 0.0)}
+    for ee, info in scene.end_effectors.items():  # arms upright, clear of the belt
+        if info.active:
+            qadr = _qadr(scene, names.arm_joints(ee))
+            world.data.qpos[qadr] = 0.0
+            world.set_joint_targets(qadr, np.zeros(7))
+    for obj, offset in riders.items():
+        _put_on(world, obj, site, offset)
+    world.settle()
+    before = {o: _relative(world, o, site) for o in riders}
+    joints = tuple(scene.end_effectors[mover].joints)
+    q0 = world.data.qpos[_qadr(scene, joints)].copy()
+    if scene.end_effectors[mover].kind == "mobile":
+        path = plan_base(
+            scene, world.data, mover, q0 + np.array([0.0, -1.0, 1.2]), exclude=tuple(riders)
+        )
+    else:
+        path = JointPath(joints, np.vstack([q0, q0 + 0.6, q0 - 0.6]))
+    _track(world, path)
+    world.settle()
+    for obj in riders:
+        pos, _ = _relative(world, obj, site)
+        assert float(np.linalg.norm(pos - before[obj][0])) < 3e-3, obj
+        assert pos[2] > -1e-3, obj  # still on the surface, not on the floor
+
+
+def test_an_object_out_of_reach_cannot_be_grasped() -> None:
+    world = PhysicsWorld(_scene("two_arms_two_mobiles"))
+    with pytest.raises(GraspError, match=r"KL cannot grasp object1: .* mm from the gripper"):
+        world.attach("object1", "KL", world.object_pose("object1"))
+    assert world.holders == {}
+    assert GRASP_REACH < 0.1
+
+
+def test_a_joint_without_actuator_is_refused() -> None:
+    scene = _scene("two_arms_two_mobiles")
+    world = PhysicsWorld(scene)
+    free = _qadr(scene, [scene.objects["object1"].joint])
+    with pytest.raises(KeyError, match="no position actuator"):
+        world.set_joint_targets(free, [0.0])
+
+
+def test_release_far_from_the_required_pose_lets_go_where_it_is() -> None:
+    name = "two_arms_two_mobiles"
+    world = PhysicsWorld(_scene(name))
+    grasp = _conv(name, "object1", 0)
+    _arm_to(world, "KL", np.array(grasp.config("KL").q), ignore_objects=("object1",))
+    world.attach("object1", "KL")
+    here = world.object_pose("object1")
+    far = Pose.of(here.pos + np.array([0.2, 0.0, 0.0]), here.matrix)
+    world.release("object1", "table_left", far)
+    assert world.release_jumps == [("object1", pytest.approx(0.2, abs=1e-3))]
+    world.settle()
+    assert world.object_pose("object1").distance_to(here) < 3e-3
