@@ -149,7 +149,6 @@ def test_grasp_carry_release_and_ride_on_a_tray() -> None:
     name = "two_arms_two_mobiles"
     scene = _scene(name)
     world = PhysicsWorld(scene)
-    home = world.data.qpos[_qadr(scene, names.arm_joints("KL"))].copy()
     grasp = _conv(name, "object1", 0)
     _arm_to(world, "KL", np.array(grasp.config("KL").q), ignore_objects=("object1",))
     resting = world.object_pose("object1")
@@ -181,13 +180,15 @@ def test_grasp_carry_release_and_ride_on_a_tray() -> None:
     on_tray = world.object_pose("object1")
     assert on_tray.distance_to(target) < 2e-3 and on_tray.angle_to(target) < math.radians(1)
 
-    # the arm withdraws, M1 drives off with the object on its tray
-    _arm_to(world, "KL", home)
+    # the arm withdraws (upright: at its home its elbow is at the edge of M1's footprint), M1
+    # drives off with the object on its tray
+    _arm_to(world, "KL", np.zeros(7))
     tray = scene.end_effectors["M1"].hold_site
     pos2, rot2 = _relative(world, "object1", tray)
     joints = tuple(names.base_joints("M1"))
     q0 = world.data.qpos[_qadr(scene, joints)].copy()
-    path = plan_base(scene, world.data, "M1", q0 + np.array([0.6, -1.0, 1.0]), exclude=("object1",))
+    goal = q0 + np.array([0.6, -1.0, 1.0])
+    path = plan_base(scene, world.data, "M1", goal, exclude=("object1",))
     _track(world, path)
     world.settle()
     pos3, rot3 = _relative(world, "object1", tray)
@@ -235,7 +236,7 @@ def test_objects_do_not_slide_or_roll_on_moving_holders(scenario: str) -> None:
 
 def test_an_object_out_of_reach_cannot_be_grasped() -> None:
     world = PhysicsWorld(_scene("two_arms_two_mobiles"))
-    with pytest.raises(GraspError, match=r"KL cannot grasp object1: .* mm from the gripper"):
+    with pytest.raises(GraspError, match=r"KL: cannot grasp object1: .* mm from the gripper"):
         world.attach("object1", "KL", world.object_pose("object1"))
     assert world.holders == {}
     assert GRASP_REACH < 0.1
@@ -261,3 +262,39 @@ def test_release_far_from_the_required_pose_lets_go_where_it_is() -> None:
     assert world.release_jumps == [("object1", pytest.approx(0.2, abs=1e-3))]
     world.settle()
     assert world.object_pose("object1").distance_to(here) < 3e-3
+
+
+def _can_touch(world: PhysicsWorld, a: int, b: int) -> bool:
+    """MuJoCo's bitmask rule for geoms ``a`` and ``b``."""
+    m = world.model
+    return bool(
+        (m.geom_contype[a] & m.geom_conaffinity[b]) or (m.geom_contype[b] & m.geom_conaffinity[a])
+    )
+
+
+def test_an_arm_passes_through_the_object_it_takes_until_it_lets_go() -> None:
+    name = "two_arms_two_mobiles"
+    scene = _scene(name)
+    world = PhysicsWorld(scene)
+    m = world.model
+    obj = m.geom("object1/cylinder_collision").id
+    other = m.geom("object2/cylinder_collision").id
+    pad = m.geom("KL/gripper/left_pad").id
+    other_pad = m.geom("KR/gripper/left_pad").id
+    table = m.geom("table_left/table_top").id
+    assert _can_touch(world, obj, pad) and _can_touch(world, obj, table)
+    world.approach("object1", "KL")
+    assert not _can_touch(world, obj, pad)
+    assert _can_touch(world, obj, table) and _can_touch(world, obj, other_pad)
+    assert _can_touch(world, other, pad) and _can_touch(world, pad, table)
+    assert scene.model.geom_contype[obj] == 1  # the scene's model is not changed
+    # the fingers sweep through the cylinder on their way to the grasp: it stays put
+    grasp = _conv(name, "object1", 0)
+    before = world.object_pose("object1")
+    _arm_to(world, "KL", np.array(grasp.config("KL").q), ignore_objects=("object1",))
+    assert world.object_pose("object1").distance_to(before) < 1e-3
+    world.attach("object1", "KL")
+    assert not _can_touch(world, obj, pad)  # held
+    world.release("object1", "table_left", world.object_pose("object1"))
+    assert _can_touch(world, obj, pad) and _can_touch(world, obj, table)
+    assert _can_touch(world, other, pad)

@@ -1,7 +1,9 @@
 """The physics world of the executor: MuJoCo dynamics instead of set joint positions.
 
-:class:`PhysicsWorld` keeps one ``MjData`` of a scene and advances it with ``mj_step``. The
-executor drives it through a few calls, the same as its kinematic world:
+:class:`PhysicsWorld` keeps one ``MjData`` of a scene and advances it with ``mj_step`` on its
+own copy of the scene's model (grasps write its welds' ``eq_data``, approaches its contact
+bitmasks; the scene's model stays as it was, for planning). The executor drives it through a
+few calls, as it drives its kinematic world:
 
 * :meth:`PhysicsWorld.set_joint_targets` per running trajectory and control step: the joints'
   position actuators get the trajectory's position plus velocity feedforward as their target,
@@ -15,42 +17,54 @@ executor drives it through a few calls, the same as its kinematic world:
   (0.002 s in generated scenes); within it the position targets move linearly from the
   previous to the new one. Positions and contacts are computed afterwards (``mj_forward``),
   for the executor's collision check.
+* :meth:`PhysicsWorld.approach`: an arm starts its move to take an object. Until it lets go
+  of the object again, its gripper and that object do not collide (one contact bit per arm:
+  every colliding geom gets all bits, the object loses the arm's, the gripper keeps only its
+  own). That is the motion planner's premise: the object an arm goes to take is no obstacle
+  to it (:mod:`mhandling.sim.execute`), and the straight joint-space approach may brush it;
+  pushed by the passing fingers, a 0.3 kg cylinder would be knocked out of its grasp.
 * :meth:`PhysicsWorld.attach` grasps: the object's weld equality to the arm's
   ``gripper_base`` (one per object and active end-effector, see :mod:`mhandling.sim.scene`)
   gets the relative pose that the two bodies have now, so the object does not jump, and is
-  switched on; the gripper closes to :data:`GRIP_SQUEEZE` inside the object's width between
-  the pads (measured with ``mj_geomDistance``). An object farther than :data:`GRASP_REACH`
-  from the tool centre point cannot be grasped (:class:`GraspError`). A previous arm holder
+  switched on; the gripper closes to :data:`GRIP_CLEARANCE` short of the object (the nearer
+  pad, measured with ``mj_geomDistance``): the weld holds, the fingers show the grasp, and an
+  arm that has let go leaves without touching the object before its fingers are open again.
+  An object farther than :data:`GRASP_REACH` from the tool centre point cannot be grasped
+  (:class:`GraspError`, a :class:`~mhandling.sim.motion.MotionError`). A previous arm holder
   lets go (an exchange between two hands).
 * :meth:`PhysicsWorld.release` puts an object down on a passive holder (a table, a tray, a
   pallet): the weld is switched off and the gripper opens. The orientation on release is the
-  kinematic executor's choice (see :mod:`mhandling.sim.execute`): the object is set to the
-  pose its new state requires, lifted by :data:`RELEASE_LIFT`, at rest, when that pose is
-  within :data:`RELEASE_SNAP` of where the hand holds it (the turn about the vertical that the
-  inverse kinematics leaves free for round objects is not carried onto the holder); otherwise
-  it is let go where it is. Each such jump is recorded (:attr:`PhysicsWorld.release_jumps`).
-  Then gravity and contacts keep it on its holder: nothing ties a resting object to a table,
-  a tray or a pallet but friction.
-* Resting objects stay put on moving holders by friction (0.8 against the trays, pallets and
-  the objects' own 0.8) and, for the ball, by rolling friction: tray and pallet surfaces have a
-  rolling friction of :data:`ROLLING_FRICTION` m (a rubber mat), which keeps a ball of 4 cm
-  radius from rolling below an acceleration of ``0.01 g / 0.04 = 2.5 m/s²``, five times the
-  mobile robots' planned 0.5 m/s² (``condim`` 6 of the ball's geom turns it on). The rims of
-  trays and pallets stay as they were, a last stop.
+  kinematic executor's choice: the object is set to the pose its new state requires, lifted
+  by :data:`RELEASE_LIFT`, at rest, when that pose is within :data:`RELEASE_SNAP` of where
+  the hand holds it (the turn about the vertical that the inverse kinematics leaves free for
+  round objects is not carried onto the holder); otherwise it is let go where it is. Every
+  release's distance is recorded (:attr:`PhysicsWorld.release_jumps`). From then on gravity
+  and contacts keep it on its holder: nothing but friction ties a resting object to a table,
+  a tray or a pallet.
+* Resting objects stay on moving holders by friction (0.8 on trays, pallets and objects) and,
+  for the ball, by rolling friction: tray and pallet geoms have a rolling friction of
+  :data:`ROLLING_FRICTION` m (a rubber mat), which keeps a 4 cm ball (``condim`` 6) from
+  rolling below ``0.01 g / 0.04 = 2.5 m/s²``, five times the mobile robots' planned 0.5 m/s².
+  Surfaces objects rest on (table tops, trays, pallets, shelves) have a contact margin of
+  1 mm, so resting objects float a little under 1 mm above them instead of sinking 0.1 mm
+  in: the planners' collision checks (0.1 mm) would otherwise see an object just grasped from
+  a table as colliding with it.
 * :meth:`PhysicsWorld.settle` steps with the targets held until every object is at rest
   (speeds below :data:`REST_SPEED` and :data:`REST_SPIN` for :data:`REST_TIME`), at most
   :data:`SETTLE_TIME`; the executor calls it before its delivery check, which keeps the
   kinematic executor's tolerances (2 cm, 5°).
 
-:class:`TrackingError` bounds the tracking: the largest distance of every tracked joint from
-its target at the end of a control step, per kind of joint (arm joints [rad], base position
-[m], base yaw [rad], pallet [m]), and ``tracking_error`` on the world gives it.
+:attr:`PhysicsWorld.tracking_error` (a :class:`TrackingError`) bounds the tracking: the
+largest distance of a tracked joint from its target at the end of a control step, per kind
+of joint. Measured on the bundled scenes: arm joints under 0.01 rad, base position under
+2 mm, base heading under 0.01 rad.
 
 Times in seconds, lengths in metres, angles in radians.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -58,13 +72,14 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mhandling.errors import MhandlingError
 from mhandling.sim import names
 from mhandling.sim.cartesian import Pose
+from mhandling.sim.motion import MotionError
 from mhandling.sim.scene import GRIPPER_OPEN, Scene
 
-#: finger travel past the surfaces of a grasped object [m] (the fingers press on it)
-GRIP_SQUEEZE = 0.002
+#: gap left between a closed finger and the grasped object [m]: the weld holds the object, the
+#: fingers only show the grasp, and an arm that has let go can leave without touching it
+GRIP_CLEARANCE = 0.003
 #: farthest an object's grasp centre may be from the tool centre point to be grasped [m]
 GRASP_REACH = 0.03
 #: farthest a released object is moved onto the pose its new state requires [m]
@@ -83,16 +98,17 @@ REST_TIME = 0.2
 SETTLE_TIME = 3.0
 
 
-class GraspError(MhandlingError):
-    """An object cannot be grasped where it is (too far from the gripper)."""
+class GraspError(MotionError):
+    """An object cannot be grasped where it is (too far from the gripper): a motion failure of
+    the arm, handled as the executor handles those."""
 
     def __init__(self, ee: str, obj: str, distance: float) -> None:
-        self.ee = ee
         self.obj = obj
         self.distance = distance
         super().__init__(
-            f"{ee} cannot grasp {obj}: its grasp centre is {distance * 1000:.0f} mm from the "
-            f"gripper (at most {GRASP_REACH * 1000:.0f} mm)"
+            ee,
+            f"cannot grasp {obj}: its grasp centre is {distance * 1000:.0f} mm from the "
+            f"gripper (at most {GRASP_REACH * 1000:.0f} mm)",
         )
 
 
@@ -145,9 +161,24 @@ class PhysicsWorld:
 
     def __init__(self, scene: Scene, data: mujoco.MjData | None = None) -> None:
         self.scene = scene
-        self.model = scene.model
+        #: a copy of the scene's model: grasps write its welds' ``eq_data`` and approaches its
+        #: contact bitmasks, the scene's model stays as it was for planning
+        self.model = copy.copy(scene.model)
         self.data = scene.data_at_home() if data is None else data
         model = self.model
+        # contact bits: bit 0 and one bit per arm on every colliding geom (all of them collided
+        # with all before: the scenes use contype = conaffinity = 1 only)
+        arms = [e for e, info in scene.end_effectors.items() if info.active]
+        self._arm_bit = {e: 1 << (k + 1) for k, e in enumerate(arms)}
+        self._all_bits = (1 << (len(arms) + 1)) - 1
+        self._colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+        model.geom_contype[self._colliding] = self._all_bits
+        model.geom_conaffinity[self._colliding] = self._all_bits
+        self._gripper_geoms = {e: self._geoms_under(names.gripper_prefix(e)) for e in arms}
+        self._object_geoms = {
+            o: self._geoms_of_body(model.body(info.body).id) for o, info in scene.objects.items()
+        }
+        self._untouched: dict[str, str] = {}  #: object -> arm whose gripper passes through it
         self._drives: dict[int, _Drive] = {}
         for a in range(model.nu):
             if model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:
@@ -290,7 +321,24 @@ class PhysicsWorld:
         mujoco.mju_mulQuat(model.eq_data[weld, 6:10], inv, data.xquat[b2])
         data.eq_active[weld] = 1
         self.holders[obj] = ee
+        if self._untouched.get(obj) != ee:
+            self.approach(obj, ee)  # held: its gripper does not touch it either
         self._set_gripper_target(ee, self._grip(obj, ee))
+
+    def approach(self, obj: str, ee: str) -> None:
+        """Arm ``ee`` starts its move to grasp ``obj``: until it lets go of it again, its
+        gripper passes through ``obj`` (see the module docstring)."""
+        previous = self._untouched.get(obj)
+        if previous is not None and previous != ee:
+            self._touch(obj)
+        self._untouched[obj] = ee
+        bit = self._arm_bit[ee]
+        model = self.model
+        model.geom_contype[self._object_geoms[obj]] = self._all_bits & ~bit
+        model.geom_conaffinity[self._object_geoms[obj]] = self._all_bits & ~bit
+        grippers = self._gripper_geoms[ee]
+        model.geom_contype[grippers] = bit
+        model.geom_conaffinity[grippers] = bit
 
     def release(self, obj: str, ee: str, pose: Pose) -> None:
         """Put ``obj`` down on passive holder ``ee`` at ``pose`` (see the module docstring):
@@ -346,10 +394,33 @@ class PhysicsWorld:
         self.data.eq_active[weld] = 0
         del self.holders[obj]
         self._set_gripper_target(ee, GRIPPER_OPEN)
+        if self._untouched.get(obj) == ee:
+            self._touch(obj)
+
+    def _touch(self, obj: str) -> None:
+        """End the pass-through of ``obj`` (its arm's gripper collides with everything again
+        when it passes through no other object)."""
+        ee = self._untouched.pop(obj)
+        model = self.model
+        model.geom_contype[self._object_geoms[obj]] = self._all_bits
+        model.geom_conaffinity[self._object_geoms[obj]] = self._all_bits
+        if ee not in self._untouched.values():
+            model.geom_contype[self._gripper_geoms[ee]] = self._all_bits
+            model.geom_conaffinity[self._gripper_geoms[ee]] = self._all_bits
+
+    def _geoms_of_body(self, body: int) -> np.ndarray:
+        model = self.model
+        return np.flatnonzero((model.geom_bodyid == body) & self._colliding)
+
+    def _geoms_under(self, prefix: str) -> np.ndarray:
+        """Colliding geoms of the bodies whose names start with ``prefix``."""
+        model = self.model
+        bodies = [b for b in range(model.nbody) if model.body(b).name.startswith(prefix)]
+        return np.flatnonzero(np.isin(model.geom_bodyid, bodies) & self._colliding)
 
     def _grip(self, obj: str, ee: str) -> float:
-        """Finger travel [m] that closes ``ee``'s gripper :data:`GRIP_SQUEEZE` past ``obj``'s
-        surfaces: the fingers move by the smaller pad-object distance now."""
+        """Finger travel [m] that closes ``ee``'s gripper to :data:`GRIP_CLEARANCE` from
+        ``obj``: the fingers move by the smaller pad-object distance now, less the clearance."""
         model, data = self.model, self.data
         prefix = names.gripper_prefix(ee)
         pads = [model.geom(f"{prefix}{p}_pad").id for p in ("left", "right")]
@@ -365,4 +436,4 @@ class PhysicsWorld:
             )
             gap = min(gap, near)
         q = float(data.qpos[model.jnt_qposadr[model.joint(f"{prefix}left_finger_joint").id]])
-        return float(np.clip(q - gap - GRIP_SQUEEZE, 0.0, GRIPPER_OPEN))
+        return float(np.clip(q - gap + GRIP_CLEARANCE, 0.0, GRIPPER_OPEN))
