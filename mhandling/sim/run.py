@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -415,3 +415,77 @@ def _check_writable(path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise PlanningError(f"{path}: cannot write ({exc.strerror})") from None
+
+
+# --------------------------------------------------------------------------- benchmark
+
+
+def bench_runs(
+    scenarios: Mapping[str, Scenario],
+    modes: tuple[str, ...] = MODES,
+    *,
+    seed: int = 0,
+    console: Console | None = None,
+) -> list[dict[str, Any]]:
+    """Time whole runs: per scenario, plan once with the kinematic check, then execute the
+    plan in each mode; prints a table and returns its rows.
+
+    Each row: ``scenario``, ``mode``, ``planning`` (wall time of the planning [s], shared by
+    the modes), ``wall`` (execution wall time [s], one core),
+    ``simulated`` (simulated time of the run, its control steps times :data:`DT` [s]),
+    ``ratio`` (simulated / wall), ``executed_makespan`` [s], ``delivered`` and ``objects``
+    (counts) and ``collisions``. The issue's target: the kinematic run of
+    ``two_arms_two_mobiles`` at least 10 times faster than real time.
+    """
+    from rich.console import Console as RichConsole
+    from rich.table import Table
+
+    from mhandling.sim.cartesian import plan_with_kinematics
+    from mhandling.sim.render import ensure_gl
+
+    ensure_gl()
+    rows: list[dict[str, Any]] = []
+    for name, scenario in scenarios.items():
+        started = time.perf_counter()
+        planned = plan_with_kinematics(scenario)
+        planning = time.perf_counter() - started
+        for mode in modes:
+            check_mode(mode)
+            started = time.perf_counter()
+            report = _execute(
+                scenario, planned, mode, None, None, fps=None, width=None, height=None, seed=seed
+            )
+            wall = time.perf_counter() - started
+            simulated = report["steps"] * report["dt"]
+            rows.append(
+                {
+                    "scenario": name,
+                    "mode": mode,
+                    "planning": planning,
+                    "wall": wall,
+                    "simulated": simulated,
+                    "ratio": simulated / wall if wall > 0 else math.inf,
+                    "executed_makespan": report["executed_makespan"],
+                    "delivered": len(report["delivered"]),
+                    "objects": len(report["delivered"]) + len(report["undelivered"]),
+                    "collisions": len(report["collisions"]),
+                }
+            )
+    table = Table(title="Whole runs, one core: planning, then execution (wall and simulated)")
+    table.add_column("scenario", no_wrap=True)
+    table.add_column("mode", no_wrap=True)
+    for col in ("plan [s]", "run [s]", "sim [s]", "sim/run", "done", "coll."):
+        table.add_column(col, justify="right", no_wrap=True)
+    for r in rows:
+        table.add_row(
+            r["scenario"],
+            r["mode"],
+            f"{r['planning']:.1f}",
+            f"{r['wall']:.1f}",
+            f"{r['simulated']:.1f}",
+            f"{r['ratio']:.1f}",
+            f"{r['delivered']}/{r['objects']}",
+            str(r["collisions"]),
+        )
+    (console or RichConsole()).print(table)
+    return rows
