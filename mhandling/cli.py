@@ -292,7 +292,7 @@ def render(
 def run(
     input: Annotated[str, typer.Argument(help="Scenario name or scenario YAML file.")],
     mode: Annotated[
-        str, typer.Option("--mode", help="kinematic (default) or physics (not available yet).")
+        str, typer.Option("--mode", help="kinematic (default) or physics (MuJoCo dynamics).")
     ] = "kinematic",
     video: Annotated[
         Path | None, typer.Option("--video", help="Where to write an MP4 of the run.")

@@ -154,8 +154,9 @@ def test_grasp_carry_release_and_ride_on_a_tray() -> None:
     resting = world.object_pose("object1")
     assert grasp.object_pose is not None and resting.distance_to(grasp.object_pose) < 2e-3
     finger = _qadr(scene, [f"{names.gripper_prefix('KL')}left_finger_joint"])[0]
+    world.check_grasp("object1", "KL")
     world.attach("object1", "KL", resting)
-    assert world.holders == {"object1": "KL"}
+    assert world.holder_of("object1") == "KL"
     for _ in range(25):  # the grasp's handling time: the fingers close, the object stays
         world.step(DT)
     assert world.object_pose("object1").distance_to(resting) < 1e-3
@@ -170,8 +171,8 @@ def test_grasp_carry_release_and_ride_on_a_tray() -> None:
     assert float(np.linalg.norm(pos1 - pos0)) < 2e-3 and _angle(rot0, rot1) < 0.02
     target = over_tray.object_pose
     assert target is not None
-    world.release("object1", "M1", target)
-    assert world.holders == {}
+    world.attach("object1", "M1", target)
+    assert world.holder_of("object1") == "M1"
     ((obj, jump),) = world.release_jumps
     assert obj == "object1" and jump < 5e-3
     for _ in range(25):
@@ -237,8 +238,8 @@ def test_objects_do_not_slide_or_roll_on_moving_holders(scenario: str) -> None:
 def test_an_object_out_of_reach_cannot_be_grasped() -> None:
     world = PhysicsWorld(_scene("two_arms_two_mobiles"))
     with pytest.raises(GraspError, match=r"KL: cannot grasp object1: .* mm from the gripper"):
-        world.attach("object1", "KL", world.object_pose("object1"))
-    assert world.holders == {}
+        world.check_grasp("object1", "KL")
+    assert world.holder_of("object1") == "table_left"
     assert GRASP_REACH < 0.1
 
 
@@ -255,7 +256,7 @@ def test_release_far_from_the_required_pose_lets_go_where_it_is() -> None:
     world = PhysicsWorld(_scene(name))
     grasp = _conv(name, "object1", 0)
     _arm_to(world, "KL", np.array(grasp.config("KL").q), ignore_objects=("object1",))
-    world.attach("object1", "KL")
+    world.attach("object1", "KL", world.object_pose("object1"))
     here = world.object_pose("object1")
     far = Pose.of(here.pos + np.array([0.2, 0.0, 0.0]), here.matrix)
     world.release("object1", "table_left", far)
@@ -293,8 +294,8 @@ def test_an_arm_passes_through_the_object_it_takes_until_it_lets_go() -> None:
     before = world.object_pose("object1")
     _arm_to(world, "KL", np.array(grasp.config("KL").q), ignore_objects=("object1",))
     assert world.object_pose("object1").distance_to(before) < 1e-3
-    world.attach("object1", "KL")
+    world.attach("object1", "KL", world.object_pose("object1"))
     assert not _can_touch(world, obj, pad)  # held
-    world.release("object1", "table_left", world.object_pose("object1"))
+    world.attach("object1", "table_left", world.object_pose("object1"))
     assert _can_touch(world, obj, pad) and _can_touch(world, obj, table)
     assert _can_touch(world, other, pad)

@@ -21,7 +21,6 @@ from mhandling.sim.cartesian import plan_with_kinematics
 from mhandling.sim.execute import execute_kinematic
 from mhandling.sim.run import (
     RUN_FORMAT,
-    PhysicsUnavailableError,
     RunModeError,
     run_command,
     run_scenario,
@@ -97,15 +96,13 @@ def test_run_scenario_reports_the_executed_plan_as_json() -> None:
     assert timeline["events"] and report["steps"] > 0
 
 
-def test_the_physics_mode_is_not_available_yet() -> None:
+def test_an_unknown_mode_is_refused() -> None:
     sc = _one_object()
-    with pytest.raises(PhysicsUnavailableError, match="not available yet") as info:
-        run_scenario(sc, mode="physics")
-    assert isinstance(info.value, MhandlingError)
-    with pytest.raises(RunModeError, match="unknown mode"):
+    with pytest.raises(RunModeError, match="unknown mode 'dynamic'; choose one of") as info:
         run_scenario(sc, mode="dynamic")
-    with pytest.raises(PhysicsUnavailableError):
-        run_command("two_arms_two_mobiles", "physics", None, None, Console(file=io.StringIO()))
+    assert isinstance(info.value, MhandlingError)
+    with pytest.raises(RunModeError, match="kinematic, physics"):
+        run_command("two_arms_two_mobiles", "dynamic", None, None, Console(file=io.StringIO()))
 
 
 def test_run_command_prints_a_summary_and_writes_the_report(tmp_path: Path) -> None:

@@ -499,6 +499,9 @@ class Executor:
                         self.failed.setdefault(task.action.object, f"{task.action} did not end")
                 break
             self._advance()
+        settle = getattr(self.world, "settle", None)  # physics: objects come to rest first
+        if settle is not None:
+            settle(self.dt)
         return self.report()
 
     def start_step(self, obj: str, step: Step) -> None:
@@ -682,6 +685,10 @@ class Executor:
         """One control step: joints along their trajectories, the world steps, contacts."""
         self.t += self.dt
         self.nsteps += 1
+        for task in list(self.running.values()):
+            retreats = task.delay > 0 and task.action.type is ActionType.UNGRASP
+            if retreats and self.t >= task.start + task.delay - 1e-9:  # the arm draws back
+                self._transfer(task, task.start + task.delay)
         for task in self.running.values():
             if task.traj is not None:
                 s = self.t - task.start - task.delay
@@ -695,9 +702,10 @@ class Executor:
         model, data = self.scene.model, self.world.data
         busy = {ee: task.action.object for ee, task in self.running.items()}
         ee_names, obj_names = set(self.scene.end_effectors), set(self.scene.objects)
+        depth = getattr(self.world, "penetration", PENETRATION)  # physics: any real contact
         for i in range(data.ncon):
             c = data.contact[i]
-            if c.dist >= -PENETRATION:
+            if c.dist >= -depth:
                 continue
             ea, eb = geom_entity(model, c.geom1), geom_entity(model, c.geom2)
             if ea == eb or not self._counts(ea, eb, busy, ee_names, obj_names):
@@ -803,6 +811,10 @@ class Executor:
             k = item.k if item.k is not None else self._step_of(a)
             step = self.steps[a.object][k]
             if a.type is not ActionType.MOVE:
+                check = getattr(self.world, "check_grasp", None)  # the physics world's reach
+                arm = self.scene.end_effectors[a.ee].active
+                if check is not None and a.type is ActionType.GRASP and arm:
+                    check(a.object, a.ee)
                 dur = step.end - step.start
                 dur = dur if dur > 0 else DEFAULT_HANDLING
                 self.transfer_times.setdefault((a.object, k), []).append(t)
@@ -951,6 +963,9 @@ class Executor:
         if float(np.max(np.abs(q1 - q0))) < SAME_Q:
             return _Task(a, k, t, 0.0)
         holds = self.world.holder_of(a.object) == a.ee
+        approach = getattr(self.world, "approach", None)  # physics: the fingers pass through
+        if approach is not None and info.active and not holds:
+            approach(a.object, a.ee)
         if info.active:
             path = plan_arm(
                 self.scene,
@@ -1185,12 +1200,19 @@ class Executor:
                     self.state[a.object] = before.target
                     self.progress_k[a.object] = max(self.progress_k[a.object], k)
             return
+        self.transfer_times[(a.object, k)].append(task.end)
+        self._transfer(task, task.end)
+
+    def _transfer(self, task: _Task, end: float) -> None:
+        """The object of transfer action ``task`` changes holder at ``end`` [s] (once per
+        transfer): when its first action ends, or when a releasing arm's handling time is
+        over and its retreat begins (the object stays behind)."""
+        a, k = task.action, task.step_index
         key = (a.object, k)
-        self.transfer_times[key].append(task.end)
         if key in self.done_transfer:
             return
         self.done_transfer.add(key)
-        step = steps[k]
+        step = self.steps[a.object][k]
         taker = step.target.ee
         if self.scene.end_effectors[taker].active:
             self.world.attach(a.object, taker, self.world.object_pose(a.object))
@@ -1199,8 +1221,8 @@ class Executor:
             pose = conv.object_pose if conv.object_pose is not None else None
             self.world.attach(a.object, taker, pose or self.world.object_pose(a.object))
         start = min(self.transfer_times[key])
-        self.executed.setdefault(a.object, []).append(replace(step, start=start, end=task.end))
-        self._complete(a.object, k, task.end)
+        self.executed.setdefault(a.object, []).append(replace(step, start=start, end=end))
+        self._complete(a.object, k, end)
 
     def _complete(self, obj: str, k: int, end: float) -> None:
         step = self.steps[obj][k]

@@ -15,23 +15,32 @@ few calls, as it drives its kinematic world:
   last target.
 * :meth:`PhysicsWorld.step` advances one control step in substeps of the model's timestep
   (0.002 s in generated scenes); within it the position targets move linearly from the
-  previous to the new one. Positions and contacts are computed afterwards (``mj_forward``),
-  for the executor's collision check.
+  previous to the new one. A joint at rest (no trajectory) within :data:`HOLD_SNAP` of its
+  set point, and nearly still, is then set onto it: the position servo would take seconds to
+  close the last fraction of a millimetre, and the motion planners, which start from where a
+  robot stands and test it on a 5 cm occupancy grid, must find it where it was sent (a mobile
+  robot 10⁻⁷ m off its goal can otherwise overlap a cell its goal did not). Positions and
+  contacts are computed afterwards (``mj_forward``), for the executor's collision check.
 * :meth:`PhysicsWorld.approach`: an arm starts its move to take an object. Until it lets go
   of the object again, its gripper and that object do not collide (one contact bit per arm:
   every colliding geom gets all bits, the object loses the arm's, the gripper keeps only its
   own). That is the motion planner's premise: the object an arm goes to take is no obstacle
   to it (:mod:`mhandling.sim.execute`), and the straight joint-space approach may brush it;
   pushed by the passing fingers, a 0.3 kg cylinder would be knocked out of its grasp.
-* :meth:`PhysicsWorld.attach` grasps: the object's weld equality to the arm's
+* :meth:`PhysicsWorld.attach` (the executor's call when an object changes holder) grasps
+  with an arm (:meth:`PhysicsWorld.grasp`) and puts down on a passive holder
+  (:meth:`PhysicsWorld.release`); :meth:`PhysicsWorld.check_grasp` tells beforehand whether
+  the object is within the gripper's reach.
+* :meth:`PhysicsWorld.grasp`: the object's weld equality to the arm's
   ``gripper_base`` (one per object and active end-effector, see :mod:`mhandling.sim.scene`)
   gets the relative pose that the two bodies have now, so the object does not jump, and is
   switched on; the gripper closes to :data:`GRIP_CLEARANCE` short of the object (the nearer
   pad, measured with ``mj_geomDistance``): the weld holds, the fingers show the grasp, and an
   arm that has let go leaves without touching the object before its fingers are open again.
   An object farther than :data:`GRASP_REACH` from the tool centre point cannot be grasped
-  (:class:`GraspError`, a :class:`~mhandling.sim.motion.MotionError`). A previous arm holder
-  lets go (an exchange between two hands).
+  (:class:`GraspError`, a :class:`~mhandling.sim.motion.MotionError`, from
+  :meth:`PhysicsWorld.check_grasp`). A previous arm holder lets go (an exchange between two
+  hands).
 * :meth:`PhysicsWorld.release` puts an object down on a passive holder (a table, a tray, a
   pallet): the weld is switched off and the gripper opens. The orientation on release is the
   kinematic executor's choice: the object is set to the pose its new state requires, lifted
@@ -76,7 +85,12 @@ from mhandling.sim import names
 from mhandling.sim.cartesian import Pose
 from mhandling.sim.motion import MotionError
 from mhandling.sim.scene import GRIPPER_OPEN, Scene
+from mhandling.sim.world import Holder
 
+#: a joint at rest (no trajectory) closer than this to its set point [m or rad], and slower
+#: than :data:`HOLD_SNAP_SPEED` [m/s or rad/s], is set onto it
+HOLD_SNAP = 1e-4
+HOLD_SNAP_SPEED = 1e-3
 #: gap left between a closed finger and the grasped object [m]: the weld holds the object, the
 #: fingers only show the grasp, and an arm that has let go can leave without touching it
 GRIP_CLEARANCE = 0.003
@@ -148,6 +162,8 @@ def _kind(joint: str) -> str:
         return "yaw"
     if last.startswith("joint") and last[5:].isdigit():
         return "arm"
+    if last.endswith("finger_joint"):
+        return "finger"
     return "other"
 
 
@@ -158,6 +174,13 @@ class PhysicsWorld:
         scene: The scene. Its model's ``eq_data`` of the grasp welds is written on grasps.
         data: The state to start from; by default ``scene.data_at_home()``.
     """
+
+    #: the world's name in reports
+    mode = "physics"
+    #: contacts deeper than this [m] are collisions for the executor's check: in dynamics a
+    #: contact pushes back instead of going deep, so any real one counts (the planners' own
+    #: threshold; resting objects float above their surfaces' 1 mm margin)
+    penetration = 1e-4
 
     def __init__(self, scene: Scene, data: mujoco.MjData | None = None) -> None:
         self.scene = scene
@@ -200,7 +223,10 @@ class PhysicsWorld:
         self._prev_vel: dict[int, float] = {}
         self._tracked: set[int] = set()  #: joints with a target set since the last step
         self._err = {"arm": 0.0, "base": 0.0, "yaw": 0.0, "other": 0.0}
-        self.holders: dict[str, str] = {}  #: object -> arm whose weld holds it
+        #: per object, the end-effector it is attached to (the executor's view; for an arm its
+        #: weld holds it, a passive holder only carries it by contact)
+        self.holders: dict[str, Holder] = {}
+        self._welded: dict[str, str] = {}  #: object -> arm whose weld holds it
         self.release_jumps: list[tuple[str, float]] = []  #: (object, distance [m]) per release
         self.time = 0.0  #: simulated time since the start [s]
         for qadr, drive in self._drives.items():
@@ -209,8 +235,7 @@ class PhysicsWorld:
         mujoco.mj_forward(model, self.data)
         for obj in scene.objects:
             ee = entries[obj].initial.ee
-            if scene.end_effectors[ee].active:
-                self.attach(obj, ee)
+            self.attach(obj, ee, self.object_pose(obj))
 
     # ---------------------------------------------------------------- control
 
@@ -233,6 +258,14 @@ class PhysicsWorld:
             self._target[i] = float(value)
             self._vel[i] = float(v)
             self._tracked.add(i)
+
+    def set_joints(self, qadr: tuple[int, ...], q: np.ndarray, qdot: np.ndarray) -> None:
+        """The executor's name of :meth:`set_joint_targets`."""
+        self.set_joint_targets(qadr, q, qdot)
+
+    def forward(self) -> None:
+        """Compute positions and contacts of the current state (no time passes)."""
+        mujoco.mj_forward(self.model, self.data)
 
     def step(self, dt: float) -> None:
         """Advance ``dt`` [s] (a whole number of model timesteps, at least one), then compute
@@ -261,6 +294,15 @@ class PhysicsWorld:
                 else:
                     data.ctrl[drive.actuator] = self._target[i]
             mujoco.mj_step(model, data)
+        for i, drive in self._drives.items():  # joints at rest: onto their set points
+            if i in self._tracked or drive.kind == "finger":
+                continue
+            if (
+                abs(float(data.qpos[i]) - self._target[i]) < HOLD_SNAP
+                and abs(float(data.qvel[drive.dof])) < HOLD_SNAP_SPEED
+            ):
+                data.qpos[i] = self._target[i]
+                data.qvel[drive.dof] = 0.0
         mujoco.mj_forward(model, data)
         self.time += h
         for i in self._tracked:
@@ -291,25 +333,51 @@ class PhysicsWorld:
         b = self.model.body(self.scene.objects[obj].body).id
         return Pose.of(self.data.xpos[b], self.data.xquat[b])
 
-    def attach(self, obj: str, ee: str, pose: Pose | None = None) -> None:
-        """Grasp ``obj`` with arm ``ee`` where it is now (``pose``, the kinematic world's
-        argument, is not needed: the weld keeps the relative pose of the moment).
+    def holder_of(self, obj: str) -> str | None:
+        """The end-effector ``obj`` is attached to, or None."""
+        h = self.holders.get(obj)
+        return None if h is None else h.ee
+
+    def joint_positions(self, qadr: tuple[int, ...]) -> np.ndarray:
+        """The current values of the joints at ``qadr`` [rad or m]."""
+        return np.array([self.data.qpos[i] for i in qadr])
+
+    def attach(self, obj: str, ee: str, pose: Pose) -> None:
+        """``obj`` is now held by ``ee``: an arm grasps it where it is (:meth:`grasp`), a
+        passive holder gets it put down at ``pose`` (:meth:`release`)."""
+        if self.scene.end_effectors[ee].active:
+            self.grasp(obj, ee)
+        elif obj in self._welded:
+            self.release(obj, ee, pose)
+        site = self.model.site(self.scene.end_effectors[ee].hold_site).id
+        p, r = self.data.site_xpos[site], self.data.site_xmat[site].reshape(3, 3)
+        now = self.object_pose(obj)
+        self.holders[obj] = Holder(ee, site, r.T @ (now.pos - p), r.T @ now.matrix)
+
+    def check_grasp(self, obj: str, ee: str) -> None:
+        """Whether arm ``ee`` can grasp ``obj`` where both are now.
 
         Raises:
-            GraspError: The object is farther than :data:`GRASP_REACH` from the gripper.
-            KeyError: ``ee`` has no weld for ``obj`` (not an arm, or the object type is not
-                among its grasps).
+            GraspError: The object's grasp centre is farther than :data:`GRASP_REACH` from
+                the gripper's tool centre point.
         """
-        del pose
-        model, data = self.model, self.data
-        info = self.scene.objects[obj]
-        weld = model.equality(info.welds[ee]).id
-        tcp = data.site(names.tcp_site(ee)).xpos
-        centre = data.site(f"{obj}{names.SEP}grasp_centre").xpos
+        tcp = self.data.site(names.tcp_site(ee)).xpos
+        centre = self.data.site(f"{obj}{names.SEP}grasp_centre").xpos
         gap = float(np.linalg.norm(centre - tcp))
         if gap > GRASP_REACH:
             raise GraspError(ee, obj, gap)
-        previous = self.holders.get(obj)
+
+    def grasp(self, obj: str, ee: str) -> None:
+        """Arm ``ee`` grasps ``obj`` where it is now: the weld keeps the relative pose of the
+        moment, the fingers close (see the module docstring); a previous arm lets go.
+
+        Raises:
+            KeyError: ``ee`` has no weld for ``obj`` (not an arm, or the object type is not
+                among its grasps).
+        """
+        model, data = self.model, self.data
+        weld = model.equality(self.scene.objects[obj].welds[ee]).id
+        previous = self._welded.get(obj)
         if previous is not None and previous != ee:
             self._let_go(obj, previous)
         b1, b2 = int(model.eq_obj1id[weld]), int(model.eq_obj2id[weld])
@@ -320,7 +388,7 @@ class PhysicsWorld:
         mujoco.mju_negQuat(inv, data.xquat[b1])
         mujoco.mju_mulQuat(model.eq_data[weld, 6:10], inv, data.xquat[b2])
         data.eq_active[weld] = 1
-        self.holders[obj] = ee
+        self._welded[obj] = ee
         if self._untouched.get(obj) != ee:
             self.approach(obj, ee)  # held: its gripper does not touch it either
         self._set_gripper_target(ee, self._grip(obj, ee))
@@ -344,7 +412,7 @@ class PhysicsWorld:
         """Put ``obj`` down on passive holder ``ee`` at ``pose`` (see the module docstring):
         its arm lets go, and it is set to ``pose`` when that is within :data:`RELEASE_SNAP`."""
         del ee  # the holder is whatever the object rests on
-        holder = self.holders.get(obj)
+        holder = self._welded.get(obj)
         if holder is not None:
             self._let_go(obj, holder)
         now = self.object_pose(obj)
@@ -392,7 +460,7 @@ class PhysicsWorld:
     def _let_go(self, obj: str, ee: str) -> None:
         weld = self.model.equality(self.scene.objects[obj].welds[ee]).id
         self.data.eq_active[weld] = 0
-        del self.holders[obj]
+        del self._welded[obj]
         self._set_gripper_target(ee, GRIPPER_OPEN)
         if self._untouched.get(obj) == ee:
             self._touch(obj)

@@ -1,7 +1,8 @@
 """Plan and execute a scenario in one go: :func:`run_scenario` and the ``mhandling run`` command.
 
 :func:`run_scenario` plans with :func:`~mhandling.sim.cartesian.plan_with_kinematics`, executes
-the plan with :func:`~mhandling.sim.execute.execute_kinematic` (optionally recording a video
+the plan with an :class:`~mhandling.sim.execute.Executor` in the kinematic world or the physics
+world (:class:`~mhandling.sim.physics.PhysicsWorld`; ``mode``) (optionally recording a video
 with :class:`~mhandling.sim.video.VideoRecorder`) and returns the run report as a JSON-ready
 dict (format :data:`RUN_FORMAT`):
 
@@ -24,8 +25,8 @@ dict (format :data:`RUN_FORMAT`):
 * ``collisions``, ``removed_arcs`` (per object, the arcs the kinematic check rejected),
   ``steps`` and ``dt``, ``video`` (the MP4 path or null).
 
-Only the kinematic mode exists yet; ``mode="physics"`` raises
-:class:`PhysicsUnavailableError`.
+Both modes report the same fields and check delivery with the same tolerances; ``mode``
+names the one run.
 """
 
 from __future__ import annotations
@@ -44,15 +45,17 @@ if TYPE_CHECKING:
     from mhandling.domain import Arc
     from mhandling.plan import Plan
     from mhandling.scenario import Scenario
-    from mhandling.sim.execute import ExecutedAction, Interval
+    from mhandling.sim.execute import ExecutedAction, Interval, RunReport
     from mhandling.sim.failures import FailureRule
     from mhandling.sim.scene import Scene
 
 #: format tag of the run report
 RUN_FORMAT = "mhandling-run/1"
-#: the execution modes; only the first is implemented
+#: the execution modes: joints set along their trajectories (the paper's kinematic simulation),
+#: or actuators and MuJoCo's dynamics (:mod:`mhandling.sim.physics`)
 MODES = ("kinematic", "physics")
-#: control step of the kinematic execution [s]
+#: control step of the execution [s] (the physics mode steps MuJoCo in substeps of the model's
+#: timestep within it)
 DT = 0.02
 
 
@@ -79,19 +82,8 @@ class RunModeError(MhandlingError):
     """An execution mode that cannot be run."""
 
 
-class PhysicsUnavailableError(RunModeError):
-    """The physics mode (MuJoCo dynamics) is not available yet."""
-
-    def __init__(self) -> None:
-        super().__init__(
-            "mode 'physics': the physics mode is not available yet; use mode 'kinematic'"
-        )
-
-
 def check_mode(mode: str) -> None:
     """Raise :class:`RunModeError` unless ``mode`` can be run."""
-    if mode == "physics":
-        raise PhysicsUnavailableError()
     if mode not in MODES:
         raise RunModeError(f"unknown mode {mode!r}; choose one of {', '.join(MODES)}")
 
@@ -112,7 +104,7 @@ def run_scenario(
 
     Args:
         scenario: The scenario.
-        mode: ``"kinematic"`` (``"physics"`` raises :class:`PhysicsUnavailableError`).
+        mode: ``"kinematic"`` or ``"physics"``.
         video: Where to write an MP4 of the run, or None.
         progress: Called as ``progress(t, text)`` by the executor (an action starts or is
             skipped, a robot gives way, a collision).
@@ -124,7 +116,7 @@ def run_scenario(
         The report (see the module docstring); ``json.dumps`` takes it as it is.
 
     Raises:
-        RunModeError: ``mode`` is not ``"kinematic"``.
+        RunModeError: ``mode`` is not one of :data:`MODES`.
     """
     check_mode(mode)
     from mhandling.sim.render import ensure_gl
@@ -162,7 +154,8 @@ def _execute(
 ) -> dict[str, Any]:
     """The second half of :func:`run_scenario`, from the output of ``plan_with_kinematics``."""
     from mhandling.sim import video as video_mod
-    from mhandling.sim.execute import execute_kinematic
+    from mhandling.sim.execute import Executor
+    from mhandling.sim.physics import PhysicsWorld
 
     plan, scene, removed = planned
     events: list[tuple[float, str]] = []
@@ -172,10 +165,21 @@ def _execute(
         if progress is not None:
             progress(t, text)
 
-    if video is None:
-        report = execute_kinematic(
-            scene, plan, dt=DT, seed=seed, failures=failures, progress=on_progress
+    def execute(on_step: Callable[[float, Any], None] | None) -> RunReport:
+        world = PhysicsWorld(scene) if mode == "physics" else None
+        ex = Executor(
+            scene,
+            dt=DT,
+            seed=seed,
+            world=world,
+            failures=failures,
+            progress=on_progress,
+            on_step=on_step,
         )
+        return ex.execute(plan)
+
+    if video is None:
+        report = execute(None)
     else:
         with video_mod.VideoRecorder(
             scene.model,
@@ -184,15 +188,7 @@ def _execute(
             width=width or video_mod.WIDTH,
             height=height or video_mod.HEIGHT,
         ) as rec:
-            report = execute_kinematic(
-                scene,
-                plan,
-                dt=DT,
-                seed=seed,
-                failures=failures,
-                progress=on_progress,
-                on_step=rec,
-            )
+            report = execute(rec)
     out: dict[str, Any] = {
         "format": RUN_FORMAT,
         "scenario": scenario.name,
@@ -366,7 +362,7 @@ def run_command(
     seconds = time.perf_counter() - started
 
     table = Table(
-        title=f"{scenario.name}: kinematic run, executed makespan "
+        title=f"{scenario.name}: {mode} run, executed makespan "
         f"{report['executed_makespan']:.2f} s (planned {report['planned_makespan']:.2f} s)"
     )
     for col in ("object", "delivered", "at [s]", "error [mm]", "error [deg]", "failure"):
