@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -12,17 +13,20 @@ import pytest
 from mhandling.plan import Plan
 from mhandling.resources import bundled_scenarios
 from mhandling.scenario import load_scenario
-from mhandling.sim import names
+from mhandling.sim import execute, names
 from mhandling.sim.cartesian import Pose, StepConversion, convert_step, plan_with_kinematics
 from mhandling.sim.motion import JointPath, plan_arm, plan_base, time_parameterize
 from mhandling.sim.physics import (
     GRASP_REACH,
+    RELEASE_SNAP,
     REST_TIME,
     SETTLE_TIME,
     GraspError,
     PhysicsWorld,
 )
-from mhandling.sim.scene import GRIPPER_OPEN, Scene, build_scene
+from mhandling.sim.run import run_scenario
+from mhandling.sim.scene import GRIPPER_OPEN, Scene, build_scene, geom_entity
+from tests.test_run import _one_object
 
 DT = 0.02
 
@@ -299,3 +303,61 @@ def test_an_arm_passes_through_the_object_it_takes_until_it_lets_go() -> None:
     world.attach("object1", "table_left", world.object_pose("object1"))
     assert _can_touch(world, obj, pad) and _can_touch(world, obj, table)
     assert _can_touch(world, other, pad)
+
+
+def test_a_crash_stays_shallow_in_dynamics_and_is_counted() -> None:
+    # M1 driven straight into M2: the contact pushes back instead of going deep, so the
+    # kinematic executor's 5 mm would miss it; the physics world's threshold does not
+    scene = _scene("two_arms_two_mobiles")
+    world = PhysicsWorld(scene)
+    joints = tuple(names.base_joints("M1"))
+    qadr = _qadr(scene, joints)
+    q0 = world.data.qpos[qadr].copy()
+    traj = time_parameterize(JointPath(joints, np.vstack([q0, q0 + np.array([2.5, 0.0, 0.0])])))
+    m, d = world.model, world.data
+    t, deepest = 0.0, 0.0
+    while t < traj.duration:
+        t += DT
+        world.set_joints(tuple(qadr), traj.sample(t), traj.velocity(t))
+        world.step(DT)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if {geom_entity(m, c.geom1), geom_entity(m, c.geom2)} == {"M1", "M2"}:
+                deepest = max(deepest, -float(c.dist))
+    assert world.penetration < deepest < execute.PENETRATION
+    assert world.tracking_error.base > 0.1  # M1 did not get where it was sent
+
+
+@functools.cache
+def _physics_run(name: str) -> dict[str, Any]:
+    return run_scenario(load_scenario(bundled_scenarios()[name]), mode="physics")
+
+
+@pytest.mark.parametrize("name", ["two_arms_two_mobiles", "two_arms_one_mobile"])
+def test_the_physics_mode_delivers_every_object(name: str) -> None:
+    report = _physics_run(name)
+    assert report["mode"] == "physics"
+    assert report["skipped"] == [] and report["undelivered"] == []
+    assert report["delivered"] == [o.name for o in load_scenario(bundled_scenarios()[name]).objects]
+    assert report["collisions"] == []
+    for obj, r in report["objects"].items():
+        assert r["delivered"], obj
+        assert r["position_error"] <= execute.POS_TOLERANCE, obj
+        assert r["orientation_error"] <= execute.ROT_TOLERANCE, obj
+    figures = report["physics"]
+    assert 0.0 < figures["tracking_arm"] < ARM_BOUND
+    assert 0.0 < figures["tracking_base"] < BASE_BOUND
+    assert figures["tracking_yaw"] < YAW_BOUND
+    assert figures["release_jump"] < RELEASE_SNAP  # every release set down where it belongs
+    assert 0.0 < figures["settling"] < SETTLE_TIME
+    # planned and executed occupation, per end-effector, hold for hold
+    for ee, occ in report["timeline"]["end_effectors"].items():
+        planned = [(h["object"], h["end"] is None) for h in occ["planned"]]
+        executed = [(h["object"], h["end"] is None) for h in occ["executed"]]
+        assert executed == planned, ee
+    assert report["executed_makespan"] > report["planned_makespan"] > 0.0
+
+
+def test_the_kinematic_mode_has_no_physics_figures() -> None:
+    report = run_scenario(_one_object(), mode="kinematic")
+    assert report["physics"] is None and report["mode"] == "kinematic"

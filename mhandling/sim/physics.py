@@ -229,6 +229,7 @@ class PhysicsWorld:
         self._welded: dict[str, str] = {}  #: object -> arm whose weld holds it
         self.release_jumps: list[tuple[str, float]] = []  #: (object, distance [m]) per release
         self.time = 0.0  #: simulated time since the start [s]
+        self.settling = 0.0  #: simulated time spent in :meth:`settle` [s]
         for qadr, drive in self._drives.items():
             self._target[qadr] = float(self.data.ctrl[drive.actuator])
         entries = {o.name: o for o in scene.scenario.objects}
@@ -448,7 +449,23 @@ class PhysicsWorld:
             if quiet >= need:
                 break
         spent = steps * dt
+        self.settling += spent
         return spent
+
+    def summary(self) -> dict[str, float]:
+        """Figures of the run so far for its report: the largest tracking errors per kind of
+        joint (``arm`` [rad], ``base`` [m], ``yaw`` [rad], ``other`` [m]), the largest distance
+        of a released object from the pose it was set to (``release_jump`` [m]; more than
+        :data:`RELEASE_SNAP`: let go where it was) and the time spent settling [s]."""
+        track = self.tracking_error
+        return {
+            "tracking_arm": track.arm,
+            "tracking_base": track.base,
+            "tracking_yaw": track.yaw,
+            "tracking_other": track.other,
+            "release_jump": max((j for _, j in self.release_jumps), default=0.0),
+            "settling": self.settling,
+        }
 
     # ---------------------------------------------------------------- internals
 

@@ -24,6 +24,9 @@ dict (format :data:`RUN_FORMAT`):
   ``failures``: the injected failure rules.
 * ``collisions``, ``removed_arcs`` (per object, the arcs the kinematic check rejected),
   ``steps`` and ``dt``, ``video`` (the MP4 path or null).
+* ``physics``: null in the kinematic mode; in the physics mode the figures of
+  :meth:`~mhandling.sim.physics.PhysicsWorld.summary` (largest tracking errors, largest
+  release jump, settling time).
 
 Both modes report the same fields and check delivery with the same tolerances; ``mode``
 names the one run.
@@ -165,8 +168,9 @@ def _execute(
         if progress is not None:
             progress(t, text)
 
+    world = PhysicsWorld(scene) if mode == "physics" else None
+
     def execute(on_step: Callable[[float, Any], None] | None) -> RunReport:
-        world = PhysicsWorld(scene) if mode == "physics" else None
         ex = Executor(
             scene,
             dt=DT,
@@ -249,6 +253,7 @@ def _execute(
         "steps": report.steps,
         "dt": DT,
         "video": None if video is None else str(video),
+        "physics": None if world is None else {k: _num(v) for k, v in world.summary().items()},
         "plan": plan.to_json(),
     }
     return out
