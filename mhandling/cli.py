@@ -412,12 +412,21 @@ def bench_sim_cmd(
 def bench_motion_cmd(
     queries: Annotated[int, typer.Option(min=1, help="Arm queries per arm.")] = 20,
     seed: Annotated[int, typer.Option()] = 0,
+    runs: Annotated[
+        list[str] | None,
+        typer.Option(help="Scenarios whose whole runs are timed in both modes (default: all)."),
+    ] = None,
 ) -> None:
-    """RRT-Connect planning times over arm queries of the bundled scenes, and the cost of the
-    collision checks inside planning against the bare MuJoCo check."""
+    """RRT-Connect planning times over arm queries of the bundled scenes, the cost of the
+    collision checks inside planning against the bare MuJoCo check, and the wall time of
+    whole runs in both modes with their ratio of simulated to wall time."""
+    from mhandling.resources import bundled_scenarios
     from mhandling.sim.motion import bench_motion
+    from mhandling.sim.run import bench_runs
 
     bench_motion(queries=queries, seed=seed, console=console)
+    names = runs or list(bundled_scenarios())
+    bench_runs({n: _scenario_of(n) for n in names}, seed=seed, console=console)
 
 
 @bench_app.command("plan")
