@@ -435,8 +435,9 @@ def bench_runs(
     the modes), ``wall`` (execution wall time [s], one core),
     ``simulated`` (simulated time of the run, its control steps times :data:`DT` [s]),
     ``ratio`` (simulated / wall), ``executed_makespan`` [s], ``delivered`` and ``objects``
-    (counts) and ``collisions``. The issue's target: the kinematic run of
-    ``two_arms_two_mobiles`` at least 10 times faster than real time.
+    (counts; objects the planner skipped are among the objects) and ``collisions``. The
+    issue's target: the kinematic run of ``two_arms_two_mobiles`` at least 10 times faster
+    than real time.
     """
     from rich.console import Console as RichConsole
     from rich.table import Table
@@ -468,7 +469,7 @@ def bench_runs(
                     "ratio": simulated / wall if wall > 0 else math.inf,
                     "executed_makespan": report["executed_makespan"],
                     "delivered": len(report["delivered"]),
-                    "objects": len(report["delivered"]) + len(report["undelivered"]),
+                    "objects": sum(len(report[k]) for k in ("delivered", "undelivered", "skipped")),
                     "collisions": len(report["collisions"]),
                 }
             )
