@@ -15,7 +15,7 @@ from mhandling.resources import bundled_scenarios
 from mhandling.scenario import load_scenario
 from mhandling.sim import execute, names
 from mhandling.sim.cartesian import Pose, StepConversion, convert_step, plan_with_kinematics
-from mhandling.sim.motion import JointPath, plan_arm, plan_base, time_parameterize
+from mhandling.sim.motion import JointPath, Trajectory, plan_arm, plan_base, time_parameterize
 from mhandling.sim.physics import (
     GRASP_REACH,
     RELEASE_SNAP,
@@ -50,6 +50,17 @@ def _scene(name: str) -> Scene:
 def _qadr(scene: Scene, joints: list[str] | tuple[str, ...]) -> list[int]:
     m = scene.model
     return [int(m.jnt_qposadr[m.joint(j).id]) for j in joints]
+
+
+def _straight(
+    world: PhysicsWorld, ee: str, delta: tuple[float, float, float]
+) -> tuple[list[int], Trajectory]:
+    """The base joints of mobile robot ``ee`` and a straight timed motion by ``delta``."""
+    joints = tuple(names.base_joints(ee))
+    qadr = _qadr(world.scene, joints)
+    q0 = world.data.qpos[qadr].copy()
+    path = JointPath(joints, np.vstack([q0, q0 + np.array(delta)]))
+    return qadr, time_parameterize(path)
 
 
 def _track(world: PhysicsWorld, path: JointPath, hold: float = 0.5) -> float:
@@ -134,12 +145,8 @@ def test_arm_and_base_motions_are_tracked_within_bounds() -> None:
 def test_without_velocity_feedforward_the_base_lags() -> None:
     # the feedforward is what keeps the base within its bound: with position targets alone
     # the PD law of the model's actuators lags by kv / kp times the speed
-    scene = _scene("two_arms_two_mobiles")
-    world = PhysicsWorld(scene)
-    joints = tuple(names.base_joints("M2"))
-    qadr = _qadr(scene, joints)
-    q0 = world.data.qpos[qadr].copy()
-    traj = time_parameterize(JointPath(joints, np.vstack([q0, q0 + np.array([0.0, -1.0, 0.0])])))
+    world = PhysicsWorld(_scene("two_arms_two_mobiles"))
+    qadr, traj = _straight(world, "M2", (0.0, -1.0, 0.0))
     t, worst = 0.0, 0.0
     while t < traj.duration:
         t += DT
@@ -308,12 +315,8 @@ def test_an_arm_passes_through_the_object_it_takes_until_it_lets_go() -> None:
 def test_a_crash_stays_shallow_in_dynamics_and_is_counted() -> None:
     # M1 driven straight into M2: the contact pushes back instead of going deep, so the
     # kinematic executor's 5 mm would miss it; the physics world's threshold does not
-    scene = _scene("two_arms_two_mobiles")
-    world = PhysicsWorld(scene)
-    joints = tuple(names.base_joints("M1"))
-    qadr = _qadr(scene, joints)
-    q0 = world.data.qpos[qadr].copy()
-    traj = time_parameterize(JointPath(joints, np.vstack([q0, q0 + np.array([2.5, 0.0, 0.0])])))
+    world = PhysicsWorld(_scene("two_arms_two_mobiles"))
+    qadr, traj = _straight(world, "M1", (2.5, 0.0, 0.0))
     m, d = world.model, world.data
     t, deepest = 0.0, 0.0
     while t < traj.duration:

@@ -85,7 +85,7 @@ from mhandling.sim import names
 from mhandling.sim.cartesian import Pose
 from mhandling.sim.motion import MotionError
 from mhandling.sim.scene import GRIPPER_OPEN, Scene
-from mhandling.sim.world import Holder
+from mhandling.sim.world import Holder, KinematicWorld
 
 #: a joint at rest (no trajectory) closer than this to its set point [m or rad], and slower
 #: than :data:`HOLD_SNAP_SPEED` [m/s or rad/s], is set onto it
@@ -167,8 +167,10 @@ def _kind(joint: str) -> str:
     return "other"
 
 
-class PhysicsWorld:
-    """One scene advanced by MuJoCo's dynamics (see the module docstring).
+class PhysicsWorld(KinematicWorld):
+    """One scene advanced by MuJoCo's dynamics (see the module docstring). It reads the state
+    as the kinematic world does (``object_pose``, ``holder_of``, ``joint_positions``) and
+    changes it its own way.
 
     Args:
         scene: The scene. Its model's ``eq_data`` of the grasp welds is written on grasps.
@@ -328,20 +330,6 @@ class PhysicsWorld:
         return TrackingError(**self._err)
 
     # ---------------------------------------------------------------- objects
-
-    def object_pose(self, obj: str) -> Pose:
-        """The pose of ``obj``'s body now."""
-        b = self.model.body(self.scene.objects[obj].body).id
-        return Pose.of(self.data.xpos[b], self.data.xquat[b])
-
-    def holder_of(self, obj: str) -> str | None:
-        """The end-effector ``obj`` is attached to, or None."""
-        h = self.holders.get(obj)
-        return None if h is None else h.ee
-
-    def joint_positions(self, qadr: tuple[int, ...]) -> np.ndarray:
-        """The current values of the joints at ``qadr`` [rad or m]."""
-        return np.array([self.data.qpos[i] for i in qadr])
 
     def attach(self, obj: str, ee: str, pose: Pose) -> None:
         """``obj`` is now held by ``ee``: an arm grasps it where it is (:meth:`grasp`), a
