@@ -317,16 +317,16 @@ def test_a_crash_stays_shallow_in_dynamics_and_is_counted() -> None:
     # kinematic executor's 5 mm would miss it; the physics world's threshold does not
     world = PhysicsWorld(_scene("two_arms_two_mobiles"))
     qadr, traj = _straight(world, "M1", (2.5, 0.0, 0.0))
-    m, d = world.model, world.data
+    m = world.model
     t, deepest = 0.0, 0.0
     while t < traj.duration:
         t += DT
         world.set_joints(tuple(qadr), traj.sample(t), traj.velocity(t))
         world.step(DT)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            if {geom_entity(m, c.geom1), geom_entity(m, c.geom2)} == {"M1", "M2"}:
-                deepest = max(deepest, -float(c.dist))
+        for g1, g2, dist in world.step_contacts():  # what the executor's check reads
+            assert dist < -world.penetration
+            if {geom_entity(m, g1), geom_entity(m, g2)} == {"M1", "M2"}:
+                deepest = max(deepest, -dist)
     assert world.penetration < deepest < execute.PENETRATION
     assert world.tracking_error.base > 0.1  # M1 did not get where it was sent
 

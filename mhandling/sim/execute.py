@@ -702,20 +702,24 @@ class Executor:
         model, data = self.scene.model, self.world.data
         busy = {ee: task.action.object for ee, task in self.running.items()}
         ee_names, obj_names = set(self.scene.end_effectors), set(self.scene.objects)
-        depth = getattr(self.world, "penetration", PENETRATION)  # physics: any real contact
-        for i in range(data.ncon):
-            c = data.contact[i]
-            if c.dist >= -depth:
-                continue
-            ea, eb = geom_entity(model, c.geom1), geom_entity(model, c.geom2)
+        # physics: every contact of the step's substeps deeper than the world's threshold
+        step_contacts = getattr(self.world, "step_contacts", None)
+        if step_contacts is not None:
+            rows = step_contacts()
+        else:
+            con, n = data.contact, data.ncon
+            deep = np.flatnonzero(con.dist[:n] < -PENETRATION)
+            rows = [(int(con.geom[i, 0]), int(con.geom[i, 1]), float(con.dist[i])) for i in deep]
+        for g1, g2, dist in rows:
+            ea, eb = geom_entity(model, g1), geom_entity(model, g2)
             if ea == eb or not self._counts(ea, eb, busy, ee_names, obj_names):
                 continue
-            ga = model.geom(c.geom1).name or f"geom{c.geom1}"
-            gb = model.geom(c.geom2).name or f"geom{c.geom2}"
+            ga = model.geom(g1).name or f"geom{g1}"
+            gb = model.geom(g2).name or f"geom{g2}"
             pair = (min(ga, gb), max(ga, gb))
             if pair not in self.collisions:
                 self.collisions[pair] = (
-                    f"t={self.t:.2f} s: {pair[0]} - {pair[1]} ({-c.dist * 1000:.1f} mm)"
+                    f"t={self.t:.2f} s: {pair[0]} - {pair[1]} ({-dist * 1000:.1f} mm)"
                 )
                 self._say(f"collision {self.collisions[pair]}")
 

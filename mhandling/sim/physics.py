@@ -14,13 +14,18 @@ few calls, as it drives its kinematic world:
   (``actuatorgravcomp``, ``gravcomp`` bodies). Joints without a running trajectory keep their
   last target.
 * :meth:`PhysicsWorld.step` advances one control step in substeps of the model's timestep
-  (0.002 s in generated scenes); within it the position targets move linearly from the
-  previous to the new one. A joint at rest (no trajectory) within :data:`HOLD_SNAP` of its
-  set point, and nearly still, is then set onto it: the position servo would take seconds to
+  (0.002 s in generated scenes); within it the targets follow a constant acceleration from
+  the previous commanded velocity to the new one (corrected to end at the new position), so
+  the velocity feedforward is that of the substep, not of the step's end; the inertial
+  feedforward adds the Coriolis and centrifugal forces (``qfrc_bias`` less gravity, which the
+  models compensate). A joint at rest (no trajectory) within :data:`HOLD_SNAP` of its set
+  point, and nearly still, is then set onto it: the position servo would take seconds to
   close the last fraction of a millimetre, and the motion planners, which start from where a
   robot stands and test it on a 5 cm occupancy grid, must find it where it was sent (a mobile
   robot 10⁻⁷ m off its goal can otherwise overlap a cell its goal did not). Positions and
-  contacts are computed afterwards (``mj_forward``), for the executor's collision check.
+  contacts are computed afterwards (``mj_forward``); the executor's collision check reads
+  the contacts of every substep (:meth:`PhysicsWorld.step_contacts`), deeper than
+  :attr:`PhysicsWorld.penetration`.
 * :meth:`PhysicsWorld.approach`: an arm starts its move to take an object. Until it lets go
   of the object again, its gripper and that object do not collide (one contact bit per arm:
   every colliding geom gets all bits, the object loses the arm's, the gripper keeps only its
@@ -204,6 +209,7 @@ class PhysicsWorld(KinematicWorld):
             o: self._geoms_of_body(model.body(info.body).id) for o, info in scene.objects.items()
         }
         self._untouched: dict[str, str] = {}  #: object -> arm whose gripper passes through it
+        self._deepest: dict[tuple[int, int], float] = {}  #: contacts of the last step
         self._drives: dict[int, _Drive] = {}
         for a in range(model.nu):
             if model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:
@@ -276,6 +282,7 @@ class PhysicsWorld(KinematicWorld):
         model, data = self.model, self.data
         n = max(1, round(dt / model.opt.timestep))
         h = n * model.opt.timestep
+        self._deepest = {}
         starts = {i: self._prev.get(i, float(data.qpos[i])) for i in self._tracked}
         data.qfrc_applied[:] = 0.0
         acc = np.zeros(model.nv)
@@ -285,18 +292,28 @@ class PhysicsWorld(KinematicWorld):
         ff = np.zeros(model.nv)
         if self._tracked:
             mujoco.mj_mulM(model, data, ff, acc)
+            ff += data.qfrc_bias - data.qfrc_gravcomp  # Coriolis and centrifugal forces
             for i in self._tracked:
                 d = self._drives[i]
                 data.qfrc_applied[d.dof] = ff[d.dof]
+        # within the step, constant acceleration from the previous commanded velocity to the
+        # new one, corrected linearly to end at the new position
+        v0 = {i: self._prev_vel.get(i, 0.0) for i in self._tracked}
+        a = {i: (self._vel[i] - v0[i]) / h for i in self._tracked}
+        miss = {
+            i: self._target[i] - (starts[i] + v0[i] * h + 0.5 * a[i] * h * h) for i in self._tracked
+        }
         for k in range(1, n + 1):
             s = k / n
+            tau = s * h
             for i, drive in self._drives.items():
                 if i in self._tracked:
-                    q = starts[i] + s * (self._target[i] - starts[i])
-                    data.ctrl[drive.actuator] = q + drive.ratio * self._vel[i]
+                    q = starts[i] + v0[i] * tau + 0.5 * a[i] * tau * tau + s * miss[i]
+                    data.ctrl[drive.actuator] = q + drive.ratio * (v0[i] + a[i] * tau)
                 else:
                     data.ctrl[drive.actuator] = self._target[i]
             mujoco.mj_step(model, data)
+            self._collect_contacts()
         for i, drive in self._drives.items():  # joints at rest: onto their set points
             if i in self._tracked or drive.kind == "finger":
                 continue
@@ -307,6 +324,7 @@ class PhysicsWorld(KinematicWorld):
                 data.qpos[i] = self._target[i]
                 data.qvel[drive.dof] = 0.0
         mujoco.mj_forward(model, data)
+        self._collect_contacts()
         self.time += h
         for i in self._tracked:
             d = self._drives[i]
@@ -323,6 +341,20 @@ class PhysicsWorld(KinematicWorld):
                 self._vel[i] = 0.0
         data.qfrc_applied[:] = 0.0
         self._tracked = set()
+
+    def step_contacts(self) -> list[tuple[int, int, float]]:
+        """The geom pairs that touched deeper than :attr:`penetration` in any substep of the
+        last :meth:`step` (contacts are computed at the start of every ``mj_step``, and once
+        more at its end), each with its deepest ``dist`` [m] (negative): ``(geom1, geom2,
+        dist)``. A graze between two control steps is not missed."""
+        return [(a, b, dist) for (a, b), dist in self._deepest.items()]
+
+    def _collect_contacts(self) -> None:
+        con, n = self.data.contact, self.data.ncon
+        for i in np.flatnonzero(con.dist[:n] < -self.penetration):
+            a, b = int(con.geom[i, 0]), int(con.geom[i, 1])
+            key = (min(a, b), max(a, b))
+            self._deepest[key] = min(self._deepest.get(key, 0.0), float(con.dist[i]))
 
     @property
     def tracking_error(self) -> TrackingError:
