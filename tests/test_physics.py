@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import functools
+import json
 import math
+from pathlib import Path
 from typing import Any
 
 import mujoco
 import numpy as np
 import pytest
+import yaml
 
 from mhandling.plan import Plan
 from mhandling.resources import bundled_scenarios
@@ -26,6 +29,7 @@ from mhandling.sim.physics import (
 )
 from mhandling.sim.run import run_scenario
 from mhandling.sim.scene import GRIPPER_OPEN, Scene, build_scene, geom_entity
+from tests.test_bad_input import expect_error, run, write_yaml
 from tests.test_run import _one_object
 
 DT = 0.02
@@ -364,3 +368,26 @@ def test_the_physics_mode_delivers_every_object(name: str) -> None:
 def test_the_kinematic_mode_has_no_physics_figures() -> None:
     report = run_scenario(_one_object(), mode="kinematic")
     assert report["physics"] is None and report["mode"] == "kinematic"
+
+
+def test_mhandling_run_mode_physics(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    data = yaml.safe_load(bundled_scenarios()["two_arms_two_mobiles"].read_text())
+    data["objects"] = data["objects"][:1]
+    scenario = write_yaml(tmp_path, data, "one.yaml")
+    out_json = tmp_path / "run.json"
+    code, out, err = run(
+        ["run", str(scenario), "--mode", "physics", "--json", str(out_json)], capsys, monkeypatch
+    )
+    assert code == 0, (out, err)
+    assert "physics run" in out and "delivered 1, undelivered 0" in out
+    report = json.loads(out_json.read_text())
+    assert report["mode"] == "physics" and report["delivered"] == ["object1"]
+    assert report["physics"]["release_jump"] < RELEASE_SNAP
+    expect_error(
+        ["run", str(scenario), "--mode", "dynamic"],
+        ["unknown mode 'dynamic'", "kinematic, physics"],
+        capsys,
+        monkeypatch,
+    )
