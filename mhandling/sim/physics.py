@@ -70,8 +70,8 @@ few calls, as it drives its kinematic world:
 
 :attr:`PhysicsWorld.tracking_error` (a :class:`TrackingError`) bounds the tracking: the
 largest distance of a tracked joint from its target at the end of a control step, per kind
-of joint. Measured on the bundled scenes: arm joints under 0.01 rad, base position under
-2 mm, base heading under 0.01 rad.
+of joint. Measured on the runs of ``two_arms_two_mobiles`` and ``two_arms_one_mobile``: arm
+joints 4.4 mrad, base position 0.4 mm, base heading 6.4 mrad.
 
 Times in seconds, lengths in metres, angles in radians.
 """
