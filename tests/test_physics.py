@@ -23,6 +23,7 @@ from mhandling.sim.physics import (
     GRASP_REACH,
     RELEASE_SNAP,
     REST_TIME,
+    ROLLING_FRICTION,
     SETTLE_TIME,
     GraspError,
     PhysicsWorld,
@@ -220,6 +221,14 @@ def test_objects_do_not_slide_or_roll_on_moving_holders(scenario: str) -> None:
     world = PhysicsWorld(scene)
     mover = next(e for e, i in scene.end_effectors.items() if i.kind in ("mobile", "conveyor"))
     site = scene.end_effectors[mover].hold_site
+    surface = world.model.site(site).bodyid
+    rolling = {
+        float(world.model.geom_friction[g, 2])
+        for g in range(world.model.ngeom)
+        if world.model.geom_bodyid[g] == surface
+        and any(k in world.model.geom(g).name for k in ("tray", "pallet"))
+    }
+    assert rolling == {ROLLING_FRICTION}  # the models' rubber mats
     if scenario == "simple_factory":
         riders = {"cylinder": (0.0, 0.13), "ball": (0.0, 0.0), "box": (0.0, -0.13)}
     else:

@@ -156,7 +156,7 @@ class _Drive:
     qadr: int
     dof: int
     ratio: float  #: kv / kp [s]
-    kind: str  #: "arm", "base", "yaw" or "other"
+    kind: str  #: "arm", "base", "yaw", "finger" or "other"
 
 
 def _kind(joint: str) -> str:
@@ -284,18 +284,6 @@ class PhysicsWorld(KinematicWorld):
         h = n * model.opt.timestep
         self._deepest = {}
         starts = {i: self._prev.get(i, float(data.qpos[i])) for i in self._tracked}
-        data.qfrc_applied[:] = 0.0
-        acc = np.zeros(model.nv)
-        for i in self._tracked:
-            d = self._drives[i]
-            acc[d.dof] = (self._vel[i] - self._prev_vel.get(i, 0.0)) / h
-        ff = np.zeros(model.nv)
-        if self._tracked:
-            mujoco.mj_mulM(model, data, ff, acc)
-            ff += data.qfrc_bias - data.qfrc_gravcomp  # Coriolis and centrifugal forces
-            for i in self._tracked:
-                d = self._drives[i]
-                data.qfrc_applied[d.dof] = ff[d.dof]
         # within the step, constant acceleration from the previous commanded velocity to the
         # new one, corrected linearly to end at the new position
         v0 = {i: self._prev_vel.get(i, 0.0) for i in self._tracked}
@@ -303,6 +291,17 @@ class PhysicsWorld(KinematicWorld):
         miss = {
             i: self._target[i] - (starts[i] + v0[i] * h + 0.5 * a[i] * h * h) for i in self._tracked
         }
+        data.qfrc_applied[:] = 0.0
+        acc = np.zeros(model.nv)
+        for i in self._tracked:
+            acc[self._drives[i].dof] = a[i]
+        ff = np.zeros(model.nv)
+        if self._tracked:
+            mujoco.mj_mulM(model, data, ff, acc)
+            ff += data.qfrc_bias - data.qfrc_gravcomp  # Coriolis and centrifugal forces
+            for i in self._tracked:
+                d = self._drives[i]
+                data.qfrc_applied[d.dof] = ff[d.dof]
         for k in range(1, n + 1):
             s = k / n
             tau = s * h
