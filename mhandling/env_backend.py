@@ -14,8 +14,9 @@ The environment (:class:`mhandling.gym_env.HandlingEnv`) decides which arcs star
   are blocked for new arcs. When nothing runs, the clock jumps to the next event.
 * Failure rules (``failures``, :mod:`mhandling.sim.failures`) are handed to the executor,
   seeded per episode.
-* ``physics`` needs a physics world for the executor (``mhandling.sim.physics``), not there
-  yet: :func:`make_backend` refuses it with :class:`ModeUnavailableError`.
+* :class:`PhysicsBackend` (mode ``physics``): the same, with the executor's world a
+  :class:`mhandling.sim.physics.PhysicsWorld` (actuators tracking the trajectories through
+  ``mj_step``, weld grasps, objects resting under gravity).
 """
 
 from __future__ import annotations
@@ -105,7 +106,7 @@ class KinematicBackend:
 
         if env.scenario is None:
             raise ModeUnavailableError(
-                f"mode 'kinematic' needs a scenario with a scene; {env.source} has none"
+                f"mode {self.mode!r} needs a scenario with a scene; {env.source} has none"
             )
         from mhandling.sim.failures import FailureSpecError, parse_rule
 
@@ -125,8 +126,12 @@ class KinematicBackend:
         from mhandling.sim.execute import Executor
 
         self.executor = Executor(
-            self.scene, dt=self.dt, seed=seed, replan=False, failures=self.rules
+            self.scene, dt=self.dt, seed=seed, replan=False, failures=self.rules, world=self.world()
         )
+
+    def world(self) -> Any:
+        """The executor's world (None: the kinematic one)."""
+        return None
 
     def start(self, action: int, now: float) -> float:
         from mhandling.plan import Step
@@ -161,13 +166,23 @@ class KinematicBackend:
         self.executor = None
 
 
+class PhysicsBackend(KinematicBackend):
+    """Arcs executed one by one by the executor in MuJoCo's dynamics."""
+
+    mode = "physics"
+
+    def world(self) -> Any:
+        from mhandling.sim.physics import PhysicsWorld
+
+        return PhysicsWorld(self.scene)
+
+
 def make_backend(mode: str, env: HandlingEnv) -> Backend:
     """The backend of ``mode``; raise :class:`ModeUnavailableError` for one not available."""
     if mode == "abstract":
         return AbstractBackend()
     if mode == "kinematic":
         return KinematicBackend(env)
-    raise ModeUnavailableError(
-        f"mode {mode!r} is not available yet: the executor of mhandling.sim.execute has no "
-        "physics world yet (mhandling.sim.physics); use mode 'abstract' or 'kinematic'"
-    )
+    if mode == "physics":
+        return PhysicsBackend(env)
+    raise ModeUnavailableError(f"mode {mode!r} is not available")

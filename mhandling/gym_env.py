@@ -32,8 +32,7 @@ end also ``makespan`` [s] (terminated episodes only) and ``timeline`` (per end-e
 **Modes** (:mod:`mhandling.env_backend`): ``abstract`` (durations of the arcs, no MuJoCo);
 ``kinematic`` (each started arc is one step of the MuJoCo executor; its end is the executed
 one, a failed motion leaves the object where it was and is named in ``info["failed"]``);
-``physics`` raises :class:`~mhandling.env_errors.ModeUnavailableError` until the executor has
-a physics world.
+``physics`` (the same in MuJoCo's dynamics: :class:`~mhandling.sim.physics.PhysicsWorld`).
 
 **Rendering**: ``rgb_array`` draws the MuJoCo scene of the scenario offscreen with every object
 at the centre of its current workspace (between two while it is carried); environments without

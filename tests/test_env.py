@@ -18,7 +18,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import mhandling
 from mhandling.domain import Domain
-from mhandling.env_errors import EnvConfigError, ModeUnavailableError
+from mhandling.env_errors import EnvConfigError
 from mhandling.gym_env import HandlingEnv, RandomFactoryEnv
 from mhandling.plan import ObjectPlan, Plan, Status, Step
 from mhandling.registration import BUNDLED_ENVS, env_ids
@@ -349,11 +349,6 @@ def test_scenario_without_objects_is_refused(tmp_path) -> None:
     domain.dump(tmp_path / "empty.json")
     with pytest.raises(EnvConfigError, match="no objects"):
         HandlingEnv(str(tmp_path / "empty.json"))
-
-
-def test_physics_mode_says_it_is_not_available_yet() -> None:
-    with pytest.raises(ModeUnavailableError, match="not available yet"):
-        gym.make("mhandling/TwoArmsTwoMobiles-v0", mode="physics")
 
 
 def test_human_rendering_needs_a_display(monkeypatch) -> None:

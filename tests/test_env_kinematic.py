@@ -88,3 +88,21 @@ def test_injected_failures_are_seeded_and_leave_the_object_in_place() -> None:
 def test_bad_failure_rules_fail_at_make(kwargs: dict, message: str) -> None:
     with pytest.raises(EnvConfigError, match=message):
         gym.make("mhandling/TwoArmsTwoMobiles-v0", **kwargs)
+
+
+def test_physics_mode_runs_the_arcs_in_dynamics() -> None:
+    from mhandling.sim.physics import PhysicsWorld
+
+    # the expert's first arcs (object1 taken by KL, carried to the exchange, set on M1's tray)
+    env = HandlingEnv("two_arms_two_mobiles", mode="physics")
+    run(env, 12)
+    ex = env.backend.executor
+    assert isinstance(ex.world, PhysicsWorld)
+    core = env.core
+    done = [x for x in core.history if x.end <= core.t]
+    assert len(done) >= 3 and all(x.end > x.start for x in done)
+    assert ex.state["object1"].ee == "M1"
+    for i, name in enumerate(env.enumeration.objects):
+        if not core.moving[i]:
+            assert ex.state[name] == env.tables.state_of[core.state[i]]
+    assert ex.report().collisions == ()

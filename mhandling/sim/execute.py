@@ -118,6 +118,9 @@ POS_TOLERANCE = 0.02
 ROT_TOLERANCE = math.radians(5.0)
 #: joint changes below this [rad or m] need no motion
 SAME_Q = 1e-4
+#: base moves shorter than this [m or rad] go straight, unplanned (a robot that drifted off
+#: its pose in dynamics may overlap what stands beside it at the start)
+NUDGE = 0.01
 #: handling time [s] of a grasp or ungrasp whose arc has no duration
 DEFAULT_HANDLING = 1.0
 #: how far [m] an arm draws its gripper back along its approach after releasing an object
@@ -982,6 +985,8 @@ class Executor:
                 seed=self.seed,
             )
             path = JointPath(joints, path.waypoints)
+        elif set(joints) == set(_base(a.ee)) and float(np.max(np.abs(q1 - q0))) < NUDGE:
+            path = JointPath(joints, np.vstack([q0, q1]))  # a nudge into place, no planning
         elif set(joints) == set(_base(a.ee)):
             q1 = np.array([q1[joints.index(j)] for j in _base(a.ee)])
             self._check_heading(a.ee, q1)
