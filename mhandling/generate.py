@@ -6,7 +6,10 @@ the last workspace; arm ``k`` reaches ``w{2k}``, ``w{2k+1}`` and ``w{2k+2}``, so
 arms share a workspace and can hand objects over there. Mobile robots reach three to five
 consecutive workspaces across the middle of the line (a table's only in a one-arm line), and
 benches (non-movable, capacity one or two) stand on about a third of the inner workspaces that
-two movable end-effectors share.
+two movable end-effectors share. With ``n_conveyors``, conveyor belts run beside the line, each
+a pallet (capacity one, as the bundled ``assembly_chain``'s) over five workspaces ``w{a}`` to
+``w{a+4}`` with stops at ``w{a}``, ``w{a+2}`` and ``w{a+4}``, where arms meet; loaded, the pallet
+only runs forward (towards higher indices), empty it returns at the same speed.
 
 Durations [s] come from positions: empty travel is the distance between workspace centres
 over the robot's speed (arms 0.4 m/s, mobile robots 0.5 m/s); a displacement with an object is
@@ -27,6 +30,7 @@ from mhandling.domain import Arc, Domain, EndEffector, ObjectSpec, State, Worksp
 SPACING = 0.5  #: distance [m] between neighbouring workspaces along x
 ARM_SPEED = 0.4  #: empty and loaded speed of an arm's end-effector [m/s]
 MOBILE_SPEED = 0.5  #: speed of a mobile robot [m/s]
+BELT_SPEED = 0.4  #: speed of a conveyor's pallet [m/s]
 LOAD_SETTLE = 0.2  #: extra time [s] of a displacement with an object over the empty travel
 HANDOVER = (1.0, 2.5)  #: range [s] of grasp-transition durations
 RELEASE_GAP = (0.5, 3.0)  #: range [s] between the releases of consecutive objects
@@ -48,6 +52,7 @@ def line_factory(
     seed: int = 0,
     *,
     grasps_per_ee: int = 2,
+    n_conveyors: int = 0,
 ) -> Domain:
     """A generated line factory with its queue of objects; see the module docstring.
 
@@ -57,6 +62,9 @@ def line_factory(
         n_objects: Objects in the queue, each from ``table_in`` to ``table_out`` or back.
         seed: Seed of every random draw.
         grasps_per_ee: Grasps of each end-effector, named ``g0``, ``g1``, ...
+        n_conveyors: Conveyor belts, spread evenly along the line (each spans two arms, so a
+            line needs at least two arms per conveyor). Without them the factory is the same
+            as before they existed, draw for draw.
 
     Raises:
         ValueError: When a count is out of range.
@@ -69,6 +77,10 @@ def line_factory(
         )
     if grasps_per_ee < 1:
         raise ValueError(f"grasps_per_ee must be at least 1, got {grasps_per_ee}")
+    if n_conveyors < 0 or (n_conveyors and 2 * n_conveyors > n_arms):
+        raise ValueError(
+            f"n_conveyors must be between 0 and n_arms / 2 = {n_arms // 2}, got {n_conveyors}"
+        )
     rng = random.Random(f"mhandling.line_factory/{seed}/factory")
     n_ws = 2 * n_arms + 1
     last = n_ws - 1
@@ -103,6 +115,13 @@ def line_factory(
         ee = EndEffector(f"mobile{j}", "mobile", True, 1, home, travel(reach, MOBILE_SPEED))
         reaches.append(_Reach(ee, reach, MOBILE_SPEED))
     reaches += _benches(reaches, last, rng)
+    belts = []
+    for c in range(n_conveyors):  # belt starts spread over the even workspaces 0 .. last - 4
+        step = (n_arms - 2) / (n_conveyors - 1) if n_conveyors > 1 else 0.0
+        a = 2 * round(c * step) if n_conveyors > 1 else 2 * ((n_arms - 2) // 2)
+        stops = (a, a + 2, a + 4)
+        ee = EndEffector(f"conveyor{c}", "conveyor", True, 1, f"w{a}", travel(stops, BELT_SPEED))
+        belts.append(_Reach(ee, stops, BELT_SPEED))
 
     grasps = [f"g{i}" for i in range(grasps_per_ee)]
     states: dict[tuple[str, str, int], State] = {}
@@ -112,14 +131,15 @@ def line_factory(
         return states.setdefault((ee, grasp, w), State(ee, grasp, f"w{w}"))
 
     arcs: list[Arc] = []
-    for r in reaches:  # displacements between adjacent workspaces
+    for r in reaches + belts:  # displacements between adjacent workspaces (belts: forward)
         if not r.ee.movable:
             continue
         for g in grasps:
             for a, b in zip(r.workspaces, r.workspaces[1:], strict=False):
                 d = round(dist(a, b) / r.speed + LOAD_SETTLE, 3)
                 arcs.append(Arc(state(r.ee.name, g, a), state(r.ee.name, g, b), d))
-                arcs.append(Arc(state(r.ee.name, g, b), state(r.ee.name, g, a), d))
+                if r.ee.kind != "conveyor":
+                    arcs.append(Arc(state(r.ee.name, g, b), state(r.ee.name, g, a), d))
     handover: dict[tuple[str, str, str, str], float] = {}
     for w in range(n_ws):  # grasp transitions in each shared workspace
         here = [r.ee for r in reaches if w in r.workspaces]
@@ -134,6 +154,16 @@ def line_factory(
                             handover[key] = round(rng.uniform(*HANDOVER), 3)
                         src, tgt = state(ei.name, ga, w), state(ej.name, gb, w)
                         arcs.append(Arc(src, tgt, handover[key]))
+    brng = random.Random(f"mhandling.line_factory/{seed}/conveyors")
+    for belt in belts:  # hand-overs between a pallet and whoever meets it at a stop
+        for w in belt.workspaces:
+            for other in (r.ee for r in reaches if w in r.workspaces):
+                for ga in grasps:
+                    for gb in grasps:
+                        d = round(brng.uniform(*HANDOVER), 3)
+                        arcs.append(Arc(state(other.name, ga, w), state(belt.ee.name, gb, w), d))
+                        d = round(brng.uniform(*HANDOVER), 3)
+                        arcs.append(Arc(state(belt.ee.name, gb, w), state(other.name, ga, w), d))
     shared_arcs = tuple(arcs)
 
     orng = random.Random(f"mhandling.line_factory/{seed}/objects")
@@ -150,10 +180,11 @@ def line_factory(
         objects.append(
             ObjectSpec(f"object{i + 1}", round(release, 3), ends[0], ends[1], shared_arcs, "part")
         )
-    scenario = f"line-{n_arms}arms-{n_mobiles}mobiles-{n_objects}objects-seed{seed}"
+    belt_name = f"-{n_conveyors}conveyors" if n_conveyors else ""
+    scenario = f"line-{n_arms}arms-{n_mobiles}mobiles{belt_name}-{n_objects}objects-seed{seed}"
     return Domain(
         scenario,
-        tuple(r.ee for r in reaches),
+        tuple(r.ee for r in reaches + belts),
         workspaces,
         tuple(objects),
     ).check(scenario)

@@ -8,6 +8,7 @@ never come back for that object.
 
 from __future__ import annotations
 
+import heapq
 import math
 
 import networkx as nx
@@ -30,9 +31,15 @@ class SearchGraph:
 
     ``succ[state]`` lists the outgoing arcs; ``h[state]`` is the static shortest duration [s] to
     the goal, an admissible A* heuristic that stays admissible when arcs are removed.
+
+    ``ids``, ``states``, ``h_of`` and ``out`` are the same adjacency over integer state ids
+    (``out[i]`` lists ``(arc, target id, same end-effector)``), so that the searches hash small
+    tuples of numbers rather than states.
     """
 
-    __slots__ = ("_stay", "goal", "graph", "h", "removed", "succ")
+    __slots__ = (
+        "_stay", "goal", "graph", "h", "h_of", "ids", "leave", "out", "removed", "states", "succ",
+    )
 
     def __init__(self, obj: ObjectSpec, graph: nx.DiGraph | None = None) -> None:
         self.graph = graph if graph is not None else object_graph(obj)
@@ -45,6 +52,43 @@ class SearchGraph:
         self.h: dict[State, float] = {n: dist.get(n, math.inf) for n in self.graph.nodes}
         self.removed: list[Arc] = []
         self._stay: dict[State, float] | None = None
+        self.states: list[State] = sorted(self.graph.nodes)
+        self.ids: dict[State, int] = {st: i for i, st in enumerate(self.states)}
+        self.h_of: list[float] = [self.h[st] for st in self.states]
+        self.out: list[list[tuple[Arc, int, bool]]] = [
+            self._out_of(st) for st in self.states
+        ]
+        self.leave: list[float] = self._leave_times()
+
+    def _leave_times(self) -> list[float]:
+        """Per state id, the shortest time [s] in which its end-effector can hand the object on
+        (displacements, then the grasp transition that ends the hold); ``inf`` if it cannot."""
+        leave = [math.inf] * len(self.states)
+        heap = []
+        for i, st in enumerate(self.states):
+            for arc in self.succ[st]:
+                if arc.target.ee != st.ee:
+                    leave[i] = min(leave[i], arc.duration)
+            if leave[i] < math.inf:
+                heap.append((leave[i], i))
+        heapq.heapify(heap)
+        into: list[list[tuple[int, float]]] = [[] for _ in self.states]
+        for i, st in enumerate(self.states):
+            for arc in self.succ[st]:
+                if arc.target.ee == st.ee:
+                    into[self.ids[arc.target]].append((i, arc.duration))
+        while heap:
+            d, i = heapq.heappop(heap)
+            if d > leave[i]:
+                continue
+            for j, w in into[i]:
+                if d + w < leave[j]:
+                    leave[j] = d + w
+                    heapq.heappush(heap, (d + w, j))
+        return leave
+
+    def _out_of(self, state: State) -> list[tuple[Arc, int, bool]]:
+        return [(a, self.ids[a.target], a.target.ee == state.ee) for a in self.succ[state]]
 
     def stay_time(self, state: State) -> float:
         """How long [s] the object stays with ``state``'s end-effector if it follows its static
@@ -78,6 +122,8 @@ class SearchGraph:
     def remove(self, arc: Arc) -> None:
         """Drop ``arc`` for the rest of this object's planning (the heuristic stays admissible)."""
         self.succ[arc.source] = [a for a in self.succ[arc.source] if a.key != arc.key]
+        self.out[self.ids[arc.source]] = self._out_of(arc.source)
+        self.leave = self._leave_times()
         self.removed.append(arc)
         self._stay = None
 

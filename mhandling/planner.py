@@ -68,30 +68,82 @@ def plan_domain(
         max_backtracks: Arcs a checker may reject per object before the object is skipped.
         stats: Filled with planning times when given.
         progress: Called as ``progress(done, total, object_name)`` after each object.
+
+    Other queue orders than FIFO: :func:`mhandling.order.plan_ordered`.
     """
-    if planner not in SEARCHES:
-        raise PlanningError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
-    if timing not in TIMINGS:
-        raise PlanningError(f"unknown timing {timing!r}; choose one of {', '.join(TIMINGS)}")
-    search = SEARCHES[planner]
-    timelines = build_timelines(domain.end_effectors, domain.travel_time)
-    _reserve_initial_holds(domain, timelines)
-    # objects that share their arcs (same type) and their goal share one search graph
-    graphs: dict[tuple[int, State], tuple[tuple[Arc, ...], SearchGraph]] = {}
+    queue = QueuePlanner(
+        domain, planner, checker=checker, timing=timing, max_backtracks=max_backtracks
+    )
     results: list[ObjectPlan] = []
     for index, obj in enumerate(domain.objects):
         t0 = time.perf_counter()
+        results.append(queue.push(obj, stats))
+        if stats is not None:
+            stats.seconds.append(time.perf_counter() - t0)
+        if progress is not None:
+            progress(index + 1, len(domain.objects), obj.name)
+    return queue.plan(results)
+
+
+class QueuePlanner:
+    """Serial planning of objects one after another, with undo: the state of the timelines.
+
+    :meth:`push` plans one more object against the holds of those pushed before it (objects
+    not pushed yet stay in their initial holders) and adds its holds; :meth:`pop` takes the
+    last one back. Order search (:mod:`mhandling.order`) explores queue orders with these two.
+    """
+
+    def __init__(
+        self,
+        domain: Domain,
+        planner: str = "sipp",
+        *,
+        checker: Checker | None = None,
+        timing: str = "late",
+        max_backtracks: int = 1000,
+    ) -> None:
+        if planner not in SEARCHES:
+            raise PlanningError(
+                f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}"
+            )
+        if timing not in TIMINGS:
+            raise PlanningError(f"unknown timing {timing!r}; choose one of {', '.join(TIMINGS)}")
+        self.domain = domain
+        self.planner = planner
+        self.search = SEARCHES[planner]
+        self.checker = checker
+        self.timing = timing
+        self.max_backtracks = max_backtracks
+        self.timelines = build_timelines(domain.end_effectors, domain.travel_time)
+        _reserve_initial_holds(domain, self.timelines)
+        # objects that share their arcs (same type) and their goal share one search graph
+        self._graphs: dict[tuple[int, State], tuple[tuple[Arc, ...], SearchGraph]] = {}
+        #: the pushed objects, in order, with their plans and the end-effectors they hold
+        self.stack: list[tuple[ObjectSpec, ObjectPlan, tuple[str, ...]]] = []
+
+    @property
+    def makespan(self) -> float:
+        """Last delivery [s] of the objects pushed so far."""
+        times = [p.delivered_at for _, p, _ in self.stack if p.delivered_at is not None]
+        return max(times, default=0.0)
+
+    def push(self, obj: ObjectSpec, stats: PlanStats | None = None) -> ObjectPlan:
+        """Plan ``obj`` after the objects pushed so far and add its holds."""
+        timelines = self.timelines
         timelines[obj.initial.ee].remove_object(obj.name)
         key = (id(obj.arcs), obj.goal)
-        cached = graphs.get(key)
+        cached = self._graphs.get(key)
         if cached is None or cached[0] is not obj.arcs or cached[1].removed:
             graph = SearchGraph(obj)
-            graphs[key] = (obj.arcs, graph)
+            self._graphs[key] = (obj.arcs, graph)
         else:
             graph = cached[1]
-        result = _plan_object(obj, graph, timelines, search, checker, timing, max_backtracks, stats)
+        result = _plan_object(
+            obj, graph, timelines, self.search, self.checker, self.timing, self.max_backtracks,
+            stats,
+        )
         if graph.removed:
-            graphs.pop(key, None)  # a pruned graph belongs to this object alone
+            self._graphs.pop(key, None)  # a pruned graph belongs to this object alone
             if stats is not None:
                 stats.removed_arcs[obj.name] = list(graph.removed)
         if result.status is Status.PLANNED:
@@ -100,13 +152,28 @@ def plan_domain(
             holds = [Hold(obj.initial.ee, obj.name, 0.0, INF, None, None, initial=True)]
         for hold in holds:
             timelines[hold.ee].add(hold)
-        results.append(result)
-        if stats is not None:
-            stats.seconds.append(time.perf_counter() - t0)
-        if progress is not None:
-            progress(index + 1, len(domain.objects), obj.name)
-    objects = tuple(results)
-    return Plan(domain.scenario, planner, objects, merge_commands(domain, objects))
+        self.stack.append((obj, result, tuple(sorted({h.ee for h in holds}))))
+        return result
+
+    def pop(self) -> ObjectPlan:
+        """Take the last pushed object back: it returns to its initial holder, unplanned."""
+        obj, result, ees = self.stack.pop()
+        for ee in ees:
+            self.timelines[ee].remove_object(obj.name)
+        self.timelines[obj.initial.ee].add(
+            Hold(obj.initial.ee, obj.name, 0.0, INF, None, None, True)
+        )
+        return result
+
+    def plan(self, results: list[ObjectPlan] | None = None) -> Plan:
+        """The plan of the pushed objects, in the domain's queue order, with its commands."""
+        done = {p.name: p for _, p, _ in self.stack} if results is None else {
+            p.name: p for p in results
+        }
+        objects = tuple(done[o.name] for o in self.domain.objects if o.name in done)
+        return Plan(
+            self.domain.scenario, self.planner, objects, merge_commands(self.domain, objects)
+        )
 
 
 def _reserve_initial_holds(domain: Domain, timelines: Mapping[str, Timeline]) -> None:

@@ -61,73 +61,141 @@ def _start_gap(obj: ObjectSpec, timelines: Mapping[str, Timeline]) -> Gap | None
 def sipp_search(
     obj: ObjectSpec, graph: SearchGraph, timelines: Mapping[str, Timeline]
 ) -> TimedPath | None:
-    """Earliest-arrival path of ``obj`` over (state, gap) pairs; ``None`` if there is none."""
-    goal = graph.goal
-    h = graph.h
+    """Earliest-arrival path of ``obj`` over (state, gap) pairs; ``None`` if there is none.
+
+    Successors through a grasp transition are generated lazily, one gap of the taker at a time
+    in time order (their arrivals, hence their A* keys, only grow): a timeline with hundreds of
+    future gaps costs one heap entry per gap actually reached, not one per gap. Keys are
+    ``(state id, gap start)`` pairs of numbers.
+    """
+    h = graph.h_of
+    leave = graph.leave
+    out = graph.out
+    states = graph.states
+    if obj.initial not in graph.ids or graph.goal not in graph.ids:
+        return None
+    goal = graph.ids[graph.goal]
     g0 = _start_gap(obj, timelines)
     if g0 is None:
         return None
-    start: tuple[State, float] = (obj.initial, g0.lo)
+    s0 = graph.ids[obj.initial]
+    start: _Key = (s0, g0.lo)
     # key -> (parent key, arc into it, start time of that arc)
     parents: dict[object, tuple[object, Arc | None, float]] = {start: (None, None, 0.0)}
-    best: dict[object, float] = {start: obj.release}
-    gap_of: dict[object, Gap] = {start: g0}
+    best: dict[_Key, float] = {start: obj.release}
+    gap_of: dict[_Key, Gap] = {start: g0}
+    own_memo: dict[tuple[object, str], tuple[float, str] | None] = {}
     counter = itertools.count()
-    heap: list[tuple[float, float, int, tuple[State, float]]] = [
-        (obj.release + h.get(obj.initial, INF), obj.release, next(counter), start)
+    # (f, t, tie, key, cursor): a node, or with a cursor the next gap of a transition
+    heap: list[tuple[float, float, int, _Key, tuple[_Cursor, int] | None]] = [
+        (obj.release + h[s0], obj.release, next(counter), start, None)
     ]
-    closed: set[object] = set()
+    closed: set[_Key] = set()
+    heappush, heappop = heapq.heappush, heapq.heappop
 
-    def push(
-        key: tuple[State, float], t: float, parent: object, arc: Arc, tau: float, gap: Gap
-    ) -> None:
-        if key in closed or t >= best.get(key, INF) - EPS:
+    def advance(cur: _Cursor, k: int) -> None:
+        """Queue the first usable gap of the taker from index ``k`` on, if any."""
+        _parent, arc, tid, t, latest, tl_j, own = cur
+        ws = arc.source.workspace
+        gaps_j = tl_j.gaps
+        w_dur = arc.duration
+        is_goal = tid == goal
+        stay = w_dur + leave[tid]  # the shortest hold of the taker, hand-on included
+        for k2 in range(k, len(gaps_j)):
+            gj = gaps_j[k2]
+            if gj.lo > latest + EPS:
+                return
+            if is_goal and gj.hi != INF:
+                continue
+            tau = max(t, tl_j.start_for(gj, ws))
+            if own is not None:
+                tau = max(tau, own[0] + tl_j.travel(own[1], ws))
+            if tau > latest + EPS or tau + w_dur > gj.hi + EPS:
+                continue
+            if not is_goal and tau + stay > gj.hi + EPS:
+                continue  # the taker could not hand it on before its gap closes: a dead end
+            arrive = tau + w_dur
+            heappush(heap, (arrive + h[tid], arrive, next(counter), (tid, gj.lo), (cur, k2)))
             return
-        best[key] = t
-        parents[key] = (parent, arc, tau)
-        gap_of[key] = gap
-        heapq.heappush(heap, (t + h[key[0]], t, next(counter), key))
 
     while heap:
-        _, t, _, key = heapq.heappop(heap)
+        f, t, _, key, cursor = heappop(heap)
+        if cursor is not None:
+            cur, k = cursor
+            advance(cur, k + 1)
+            if key in closed or t >= best.get(key, INF) - EPS:
+                continue
+            best[key] = t
+            parents[key] = (cur[0], cur[1], t - cur[1].duration)
+            gap_of[key] = cur[5].gaps[k]
+            heappush(heap, (f, t, next(counter), key, None))
+            continue
         if key in closed or t > best[key] + EPS:
             continue
         closed.add(key)
-        state = key[0]
+        sid = key[0]
         gap = gap_of[key]
-        if state == goal and gap.hi == INF:
+        if sid == goal and gap.hi == INF:
             return _reconstruct(parents, key)
+        state = states[sid]
         tl_i = timelines[state.ee]
-        for arc in graph.succ[state]:
-            tgt = arc.target
-            if h.get(tgt, INF) == INF:
+        for arc, tid, same_ee in out[sid]:
+            h_t = h[tid]
+            if h_t == INF:
                 continue
             w_dur = arc.duration
-            if tgt.ee == state.ee:  # displacement: same hold, same gap
+            if same_ee:  # displacement: same hold, same gap
                 arrive = t + w_dur
-                if arrive <= gap.hi + EPS:
-                    push((tgt, gap.lo), arrive, key, arc, t, gap)
+                nkey = (tid, gap.lo)
+                if arrive <= gap.hi + EPS and nkey not in closed and (
+                    arrive < best.get(nkey, INF) - EPS
+                ):
+                    best[nkey] = arrive
+                    parents[nkey] = (key, arc, t)
+                    gap_of[nkey] = gap
+                    heappush(heap, (arrive + h_t, arrive, next(counter), nkey, None))
                 continue
-            ws = state.workspace
-            latest = tl_i.end_for(gap, ws) - w_dur  # the holder keeps the object until the end
+            latest = tl_i.end_for(gap, state.workspace) - w_dur  # holder keeps it until the end
             if t > latest + EPS:
                 continue
-            tl_j = timelines[tgt.ee]
-            own = _own_release(parents, key, tgt.ee) if tl_j.tracks_travel else None
-            gaps_j = tl_j.gaps
-            for k in range(tl_j.first_gap_after(t), len(gaps_j)):
-                gj = gaps_j[k]
-                if gj.lo > latest + EPS:
-                    break
-                if tgt == goal and gj.hi != INF:
-                    continue
-                tau = max(t, tl_j.start_for(gj, ws))
-                if own is not None:
-                    tau = max(tau, own[0] + tl_j.travel(own[1], ws))
-                if tau > latest + EPS or tau + w_dur > gj.hi + EPS:
-                    continue
-                push((tgt, gj.lo), tau + w_dur, key, arc, tau, gj)
+            tl_j = timelines[arc.target.ee]
+            own = _own_release_memo(parents, own_memo, key, tl_j.ee.name) if (
+                tl_j.tracks_travel
+            ) else None
+            advance((key, arc, tid, t, latest, tl_j, own), tl_j.first_gap_after(t))
     return None
+
+
+_Key = tuple[int, float]
+#: A lazily expanded transition: (parent key, arc, target id, parent's arrival, latest start,
+#: taker's timeline, the object's own last release of the taker or None).
+_Cursor = tuple[object, Arc, int, float, float, Timeline, "tuple[float, str] | None"]
+
+
+def _own_release_memo(
+    parents: Mapping[object, tuple[object, Arc | None, float]],
+    memo: dict[tuple[object, str], tuple[float, str] | None],
+    key: object,
+    ee: str,
+) -> tuple[float, str] | None:
+    """:func:`_own_release` with the answers of the path's prefixes remembered."""
+    chain = []
+    found: tuple[float, str] | None = None
+    while key is not None:
+        mk = (key, ee)
+        if mk in memo:
+            found = memo[mk]
+            break
+        parent, arc, tau = parents[key]
+        if arc is not None and arc.source.ee == ee and arc.target.ee != ee:
+            found = (tau + arc.duration, arc.source.workspace)
+            memo[mk] = found
+            break
+        chain.append(mk)
+        key = parent
+    for mk in chain:
+        memo[mk] = found
+    return found
 
 
 def paper_search(

@@ -13,7 +13,9 @@ planners: in which *gaps* can one more object be held?
   ``take_next - travel(w, ws_next)`` (rule V3). The first gap starts at time 0 at the
   end-effector's home.
 
-Times are in seconds. Gaps are cached and rebuilt only when a hold is added or removed.
+Times are in seconds. Gaps are cached; adding a hold to a movable end-effector of capacity one
+splits the one gap it falls in (a bisection, no rebuild), so that planning does not slow down
+as its timeline fills; other edits rebuild the gaps when they are next asked for.
 """
 
 from __future__ import annotations
@@ -77,7 +79,28 @@ class Timeline:
 
     def add(self, hold: Hold) -> None:
         self.holds.append(hold)
-        self._gaps = None
+        if self._gaps is not None and self.tracks_travel and not hold.initial:
+            self._split_gap(hold)
+        else:
+            self._gaps = None
+
+    def _split_gap(self, hold: Hold) -> None:
+        """Cut ``hold`` out of the one gap that contains it, in place (``O(log n)`` to find it;
+        the list insert moves pointers only). Anything else rebuilds the gaps when next asked."""
+        gaps = self._gaps
+        assert gaps is not None
+        i = bisect.bisect_right(self._gap_his, hold.start)
+        if i >= len(gaps) or not (gaps[i].lo <= hold.start and hold.end <= gaps[i].hi):
+            self._gaps = None
+            return
+        g = gaps[i]
+        pieces = []
+        if hold.start > g.lo:
+            pieces.append(Gap(g.lo, hold.start, g.lo_ws, hold.take_ws))
+        if g.hi > hold.end:
+            pieces.append(Gap(hold.end, g.hi, hold.release_ws, g.hi_ws))
+        gaps[i : i + 1] = pieces
+        self._gap_his[i : i + 1] = [p.hi for p in pieces]
 
     def remove_object(self, name: str) -> list[Hold]:
         """Remove and return every hold of object ``name``."""
