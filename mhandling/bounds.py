@@ -8,8 +8,8 @@ Objects that cannot reach their goal at all are left out (a plan skips them).
 * **path**: an object cannot arrive before its release plus its own shortest path from its
   initial state to its goal (static arc durations, no other object).
 * **end-effector**: the objects whose every path passes through end-effector ``e`` (neither
-  their initial nor their goal holder) each hold it at least from the start of a grasp
-  transition onto ``e`` to the end of one away from it (``p``, the shortest such hold); the
+  their initial nor their goal holder) each hold it at least for ``p``, the least total
+  duration of the arcs that touch ``e`` on a path to the goal (:func:`time_on`); the
   earliest such transition can start at the object's release plus its shortest path to it
   (the head ``r``) and after the last one the object still needs its shortest path to the goal
   (the tail ``q``). For a capacity ``c`` and every set ``S`` of those objects released at or
@@ -86,35 +86,28 @@ def _object_bound(obj: ObjectSpec, g: nx.DiGraph) -> ObjectBound:
         if nx.has_path(others, obj.initial, obj.goal):
             continue
         mine = [s for s in g.nodes if s.ee == ee]
-        inside = nx.subgraph_view(g, filter_node=lambda s, ee=ee: s.ee == ee)
-        head = tail = hold = math.inf
-        # shortest hold: transition in, displacements inside, transition out
-        enters = [(u, v, d["weight"]) for v in mine for u, _, d in g.in_edges(v, data=True)]
-        enters = [(u, v, w) for u, v, w in enters if u.ee != ee]
-        for u, _v, _w in enters:
-            head = min(head, fwd.get(u, math.inf))
-        leaves = [
-            (u, v, d["weight"]) for u in mine for _, v, d in g.out_edges(u, data=True) if v.ee != ee
-        ]
-        for _u, v, _w in leaves:
-            tail = min(tail, back.get(v, math.inf))
-        for v, w_in in _min_by_node(enters):
-            if fwd.get(v, math.inf) == math.inf:
-                continue
-            within = nx.single_source_dijkstra_path_length(inside, v)
-            for u, _, w_out in leaves:
-                if u in within:
-                    hold = min(hold, w_in + within[u] + w_out)
+        enters = [u for v in mine for u, _ in g.in_edges(v) if u.ee != ee]
+        leaves = [v for u in mine for _, v in g.out_edges(u) if v.ee != ee]
+        head = min((fwd.get(u, math.inf) for u in enters), default=math.inf)
+        tail = min((back.get(v, math.inf) for v in leaves), default=math.inf)
+        hold = time_on(g, obj.initial, obj.goal, ee)
         if math.isfinite(head + hold + tail):
             through.append((ee, obj.release + head, hold, tail))
     return ObjectBound(obj.name, obj.release + shortest, tuple(through))
 
 
-def _min_by_node(arcs: Iterable[tuple[State, State, float]]) -> list[tuple[State, float]]:
-    best: dict[State, float] = {}
-    for _, v, w in arcs:
-        best[v] = min(w, best.get(v, math.inf))
-    return sorted(best.items(), key=lambda kv: str(kv[0]))
+def time_on(g: nx.DiGraph, initial: State, goal: State, ee: str) -> float:
+    """The least total time [s] an object spends with ``ee`` on any path from ``initial`` to
+    ``goal`` of its graph ``g``: the durations of the arcs that touch ``ee`` (grasp transitions
+    onto and away from it, its displacements), the others counting zero."""
+
+    def weight(u: State, v: State, d: dict[str, float]) -> float:
+        return d["weight"] if ee in (u.ee, v.ee) else 0.0
+
+    try:
+        return float(nx.dijkstra_path_length(g, initial, goal, weight=weight))
+    except nx.NetworkXNoPath:
+        return math.inf
 
 
 def lower_bound(domain: Domain, objects: Iterable[ObjectSpec] | None = None) -> LowerBound:

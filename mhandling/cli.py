@@ -104,7 +104,32 @@ def plan(
     json_out: Annotated[
         Path | None, typer.Option("--json", help="Where to write the plan JSON.")
     ] = None,
-    planner: PlannerOpt = "sipp",
+    planner: Annotated[
+        str,
+        typer.Option(
+            "--planner", "-p", help="sipp (exact per object, default), paper, or cpsat (CP-SAT)."
+        ),
+    ] = "sipp",
+    order: Annotated[
+        str,
+        typer.Option(
+            "--order",
+            help="Queue order for sipp and paper: fifo (as given), best (every order, few "
+            "objects) or search (local search from fifo, never worse).",
+        ),
+    ] = "fifo",
+    time_limit: Annotated[
+        float | None,
+        typer.Option(
+            "--time-limit", help="Seconds for --order search (default 1) or cpsat (default 30)."
+        ),
+    ] = None,
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            "--workers", help="Processes of --order search (default 1); CP-SAT workers (2)."
+        ),
+    ] = None,
     timing: TimingOpt = "late",
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print the summary only.")] = False,
     kinematics: Annotated[
@@ -116,28 +141,46 @@ def plan(
         ),
     ] = False,
 ) -> None:
-    """Plan the queue of objects and print a summary and the merged command list."""
+    """Plan the queue of objects; print a summary, the lower bound and the command list."""
+    import time
+
     from mhandling.commands import describe
     from mhandling.inputs import load_input
-    from mhandling.planner import PLANNERS, TIMINGS, PlanStats, plan_domain
+    from mhandling.order import ORDERS, check_limits
+    from mhandling.planner import TIMINGS
+    from mhandling.solve import ALL_PLANNERS, solve
 
-    _check_choice(planner, PLANNERS, "--planner")
+    _check_choice(planner, ALL_PLANNERS, "--planner")
+    _check_choice(order, ORDERS, "--order")
     _check_choice(timing, TIMINGS, "--timing")
+    check_limits(1.0 if time_limit is None else time_limit, 1 if workers is None else workers)
+    if planner == "cpsat" and kinematics:
+        raise PlanningError("--kinematics: the cpsat planner cannot use the kinematic check")
+    if planner == "cpsat" and order != "fifo":
+        raise PlanningError("--order applies to the sipp and paper planners, not to cpsat")
     loaded = load_input(input)
     domain = loaded.domain
-    stats = PlanStats()
+    t0 = time.perf_counter()
     if kinematics:
         from mhandling.sim.cartesian import make_checker
         from mhandling.sim.scene import build_scene
 
         with console.status("building the scene and checking arcs with inverse kinematics"):
             checker = make_checker(build_scene(_scenario_of(input)))
-            result = plan_domain(domain, planner, timing=timing, stats=stats, checker=checker)
+            result = solve(
+                domain, planner, order, timing=timing, time_limit=time_limit, workers=workers,
+                checker=checker,
+            )
         for rejection in checker.rejections:
             console.print(str(rejection), highlight=False, markup=False, soft_wrap=True)
     else:
-        result = plan_domain(domain, planner, timing=timing, stats=stats)
-    table = Table(title=f"{domain.scenario}: planner {planner}, makespan {result.makespan:.3f} s")
+        with console.status(f"planning with {planner}, order {order}"):
+            result = solve(
+                domain, planner, order, timing=timing, time_limit=time_limit, workers=workers
+            )
+    seconds = time.perf_counter() - t0
+    how = planner if planner == "cpsat" else f"{planner}, order {order}"
+    table = Table(title=f"{domain.scenario}: planner {how}, makespan {result.makespan:.3f} s")
     for col in ("object", "status", "start [s]", "delivered [s]", "steps", "reason"):
         table.add_column(col)
     for op in result.objects:
@@ -147,8 +190,16 @@ def plan(
     console.print(table)
     console.print(
         f"planned {len(result.planned)}, skipped {len(result.skipped)}, "
-        f"{len(result.commands)} commands, planning took {1000 * sum(stats.seconds):.1f} ms"
+        f"{len(result.commands)} commands, planning took {1000 * seconds:.1f} ms"
     )
+    extra = result.extra
+    line = (
+        f"lower bound {extra['lower_bound']:.3f} s ({extra['lower_bound_source']}), "
+        f"gap {100 * extra['gap']:.1f}%"
+    )
+    if planner == "cpsat":
+        line += f"; CP-SAT {extra['cpsat_status']}" + (", optimal" if extra["optimal"] else "")
+    console.print(line, highlight=False, markup=False)
     if not quiet:
         for c in result.commands:
             end = max(a.end for a in c.actions)

@@ -1,0 +1,92 @@
+"""One entry point for every planner and queue order, with the plan's lower bound and gap.
+
+:func:`solve` plans with ``sipp`` or ``paper`` in the queue order given by ``order``
+(:mod:`mhandling.order`) or with ``cpsat`` (:mod:`mhandling.cpsat`), and writes into the plan's
+``extra`` (so into its JSON) ``lower_bound`` [s], ``lower_bound_source`` and ``gap`` (the plan's
+makespan over the bound, minus one). The bound is the best one known: the combinatorial bound of
+:mod:`mhandling.bounds`, or CP-SAT's own bound when the plan comes from CP-SAT with durations it
+did not round (a bound over the plans of its model: simple paths, one visit per end-effector).
+"""
+
+from __future__ import annotations
+
+from mhandling.bounds import lower_bound
+from mhandling.domain import Domain
+from mhandling.errors import PlanningError
+from mhandling.order import ORDERS, plan_ordered
+from mhandling.plan import Plan
+from mhandling.planner import PLANNERS, Checker
+
+ALL_PLANNERS = (*PLANNERS, "cpsat")
+
+
+def solve(
+    domain: Domain,
+    planner: str = "sipp",
+    order: str = "fifo",
+    *,
+    timing: str = "late",
+    time_limit: float | None = None,
+    workers: int | None = None,
+    checker: Checker | None = None,
+    seed: int = 0,
+) -> Plan:
+    """Plan ``domain``; see the module docstring.
+
+    Args:
+        domain: The factory and its queue.
+        planner: ``sipp``, ``paper`` or ``cpsat``.
+        order: ``fifo``, ``best`` or ``search`` (``sipp`` and ``paper`` only).
+        timing: ``late`` or ``early`` (``sipp`` and ``paper``).
+        time_limit: Wall time [s] of order search (default 1) or of CP-SAT (default 30).
+        workers: Processes of order search (default 1), or CP-SAT's search workers (default 2).
+        checker: Arc checker (``sipp`` and ``paper``).
+        seed: Seed of order search.
+
+    Raises:
+        PlanningError: For an unknown or unsupported combination of options.
+    """
+    if planner not in ALL_PLANNERS:
+        raise PlanningError(
+            f"unknown planner {planner!r}; choose one of {', '.join(ALL_PLANNERS)}"
+        )
+    if order not in ORDERS:
+        raise PlanningError(f"unknown order {order!r}; choose one of {', '.join(ORDERS)}")
+    if planner == "cpsat":
+        if order != "fifo":
+            raise PlanningError(
+                "--order applies to the sipp and paper planners; cpsat chooses the order itself"
+            )
+        if checker is not None:
+            raise PlanningError("the cpsat planner cannot use the kinematic check")
+        from mhandling.cpsat import plan_cpsat
+
+        plan = plan_cpsat(
+            domain,
+            time_limit=30.0 if time_limit is None else time_limit,
+            workers=2 if workers is None else workers,
+        )
+    else:
+        plan = plan_ordered(
+            domain, planner, order, timing=timing, checker=checker,
+            time_limit=1.0 if time_limit is None else time_limit, seed=seed,
+            workers=1 if workers is None else workers,
+        )
+    annotate_bound(domain, plan)
+    return plan
+
+
+def annotate_bound(domain: Domain, plan: Plan) -> Plan:
+    """Write the best known lower bound and the plan's gap to it into ``plan.extra``."""
+    lb = lower_bound(domain)
+    value, source = lb.value, lb.source
+    cp = plan.extra.get("cpsat_bound")
+    if plan.planner == "cpsat" and isinstance(cp, float) and plan.extra.get("exact") and (
+        cp > value
+    ):
+        value, source = cp, "CP-SAT"
+    gap = (plan.makespan - value) / value if value > 0 else 0.0
+    plan.extra.update(
+        {"lower_bound": round(value, 6), "lower_bound_source": source, "gap": round(gap, 6)}
+    )
+    return plan
