@@ -11,14 +11,15 @@ released before it still starts no earlier than its own release. ``--order``:
   to come, reaches the best makespan found so far is cut). Exact over orders, for at most
   :data:`BEST_MAX` objects; FIFO is the first order tried, so ties keep FIFO.
 * ``search``: FIFO as the incumbent, then orders from priority rules that use the lower bounds
-  of :mod:`mhandling.bounds` (earliest possible delivery first, longest shortest path first,
-  latest end-effector head last), then local search (move one object to another place in the
-  order; all moves for short queues, random ones for long queues) with random restarts until
-  ``time_limit`` [s] or until the makespan reaches the lower bound. It keeps the incumbent unless an order is strictly better, so it is never
-  worse than ``fifo``. With ``workers > 1`` independent searches (other seeds) run in separate
-  processes (:mod:`concurrent.futures`), or as Ray tasks with ``backend="ray"`` when Ray is
-  installed (``pip install mhandling[ray]``; a running cluster is used when ``ray.init`` finds
-  one, a local one is started otherwise).
+  of :mod:`mhandling.bounds` (earliest possible delivery first; release, then longest
+  shortest path first; longest shortest path first; earliest arrival at the busiest shared
+  end-effector first), then local search (move one object to another place in the order; all
+  moves for short queues, random ones for long queues) with random restarts, until
+  ``time_limit`` [s] or until the makespan reaches the lower bound. It keeps the incumbent
+  unless an order is strictly better, so it is never worse than ``fifo``. With ``workers > 1``
+  independent searches (other seeds) run in separate processes (:mod:`concurrent.futures`), or
+  as Ray tasks with ``backend="ray"`` when Ray is installed (``pip install mhandling[ray]``; a
+  running cluster is used when ``ray.init`` finds one, a local one is started otherwise).
 
 Orders are compared by skipped objects first, then makespan, then the sum of delivery times
 (the tie-breaker lets local search cross plateaus of equal makespan).
