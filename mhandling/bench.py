@@ -28,14 +28,18 @@ from mhandling.generate import line_factory
 from mhandling.planner import PlanStats, plan_domain
 from mhandling.validate import validate_plan
 
-#: (arms, mobile robots, objects): factories of growing size ...
-SCALE_SIZES: tuple[tuple[int, int, int], ...] = ((2, 1, 10), (4, 2, 25), (6, 3, 50), (10, 4, 100))
-#: ... and a sweep over the number of objects at the largest one.
-SWEEP_SIZES: tuple[tuple[int, int, int], ...] = ((10, 4, 10), (10, 4, 25), (10, 4, 50))
-DEFAULT_SIZES = SCALE_SIZES + SWEEP_SIZES
+#: (arms, mobile robots, conveyors, objects): factories of growing size ...
+Size = tuple[int, int, int, int]
+SCALE_SIZES: tuple[Size, ...] = ((2, 1, 0, 10), (4, 2, 0, 25), (6, 3, 0, 50), (10, 4, 0, 100))
+#: ... a sweep over the number of objects at the largest one ...
+SWEEP_SIZES: tuple[Size, ...] = ((10, 4, 0, 10), (10, 4, 0, 25), (10, 4, 0, 50))
+#: ... and the factory of issue "Beyond FIFO": 20 arms, 8 mobile robots, 3 conveyors, 500 objects.
+LARGE_SIZES: tuple[Size, ...] = ((20, 8, 3, 100), (20, 8, 3, 500))
+DEFAULT_SIZES = SCALE_SIZES + SWEEP_SIZES + LARGE_SIZES
 #: Small factories for a smoke run.
-QUICK_SIZES: tuple[tuple[int, int, int], ...] = ((2, 1, 10), (4, 2, 25))
+QUICK_SIZES: tuple[Size, ...] = ((2, 1, 0, 10), (4, 2, 0, 25))
 TARGET_MS = 10.0  #: target planning time per object at the largest size [ms]
+TARGET_LARGE_S = 10.0  #: target total planning time of the largest factory with fifo [s]
 
 
 @dataclass(frozen=True)
@@ -72,6 +76,7 @@ class BenchRow:
     skipped: int
     valid: bool  #: whether validate_plan found no violation
     seconds: tuple[float, ...] = field(default=(), repr=False)  #: per object [s], queue order
+    conveyors: int = 0
 
     @property
     def growth(self) -> Growth:
@@ -99,9 +104,11 @@ def fit_growth(seconds: Sequence[float]) -> Growth:
     return Growth(1e3 * float(intercept), 1e6 * float(slope), float(exponent), last / first)
 
 
-def run_one(n_arms: int, n_mobiles: int, n_objects: int, planner: str, seed: int = 0) -> BenchRow:
+def run_one(
+    n_arms: int, n_mobiles: int, n_objects: int, planner: str, seed: int = 0, n_conveyors: int = 0
+) -> BenchRow:
     """Plan one generated factory with ``planner`` and measure it."""
-    domain = line_factory(n_arms, n_mobiles, n_objects, seed)
+    domain = line_factory(n_arms, n_mobiles, n_objects, seed, n_conveyors=n_conveyors)
     stats = PlanStats()
     t0 = time.perf_counter()
     plan = plan_domain(domain, planner, stats=stats)
@@ -112,16 +119,18 @@ def run_one(n_arms: int, n_mobiles: int, n_objects: int, planner: str, seed: int
     return BenchRow(
         planner, n_arms, n_mobiles, n_objects, len(domain.end_effectors), mean, first, last,
         total, plan.makespan, len(plan.skipped), not validate_plan(plan, domain), seconds,
+        n_conveyors,
     )
 
 
 def bench_plan(
-    sizes: Iterable[tuple[int, int, int]] = DEFAULT_SIZES,
+    sizes: Iterable[Size] = DEFAULT_SIZES,
     planners: Sequence[str] = ("sipp", "paper"),
     seed: int = 0,
     console: Console | None = None,
 ) -> list[BenchRow]:
-    """Plan a generated factory per size ``(arms, mobiles, objects)`` and planner; print a table.
+    """Plan a generated factory per size ``(arms, mobiles, conveyors, objects)`` and planner;
+    print a table.
 
     Args:
         sizes: Factories to plan, in order.
@@ -129,7 +138,7 @@ def bench_plan(
         seed: Seed of the generated factories.
         console: Where the tables go; a new rich console on standard output when ``None``.
     """
-    rows = [run_one(a, m, n, p, seed) for a, m, n in sizes for p in planners]
+    rows = [run_one(a, m, n, p, seed, c) for a, m, c, n in sizes for p in planners]
     console = console if console is not None else Console()
     console.print(bench_table(rows, seed))
     console.print(growth_table(rows))
@@ -143,14 +152,15 @@ def bench_table(rows: Sequence[BenchRow], seed: int = 0) -> Table:
         pad_edge=False, collapse_padding=True, caption="EEs: end-effectors; times per object in ms",
     )
     table.add_column("planner", no_wrap=True)
-    for name in ("arms", "mob", "obj", "EEs", "mean", "first\n10%", "last\n10%",
+    for name in ("arms", "mob", "conv", "obj", "EEs", "mean", "first\n10%", "last\n10%",
                  "total\n\\[s]", "makespan\n\\[s]", "skip"):
         table.add_column(name, justify="right", no_wrap=True)
     table.add_column("valid", no_wrap=True)
     for r in rows:
         mean = f"{r.ms_per_object:.2f}"
         table.add_row(
-            r.planner, str(r.arms), str(r.mobiles), str(r.objects), str(r.end_effectors),
+            r.planner, str(r.arms), str(r.mobiles), str(r.conveyors), str(r.objects),
+            str(r.end_effectors),
             f"[red]{mean}[/red]" if r.ms_per_object > TARGET_MS else mean,
             f"{r.ms_first:.2f}", f"{r.ms_last:.2f}", f"{r.total_s:.3f}", f"{r.makespan:.1f}",
             f"[yellow]{r.skipped}[/yellow]" if r.skipped else "0",
@@ -167,13 +177,13 @@ def growth_table(rows: Sequence[BenchRow]) -> Table:
         caption="time ~ first + slope k;  time ~ (k + 1) ** p",
     )
     table.add_column("planner", no_wrap=True)
-    table.add_column("arms mob obj")
+    table.add_column("arms mob conv obj")
     for name in ("first \\[ms]", "slope \\[µs/object]", "exponent p", "last/first"):
         table.add_column(name, justify="right", no_wrap=True)
     for r in rows:
         g = r.growth
         table.add_row(
-            r.planner, f"{r.arms} {r.mobiles} {r.objects}", f"{g.intercept_ms:.2f}",
+            r.planner, f"{r.arms} {r.mobiles} {r.conveyors} {r.objects}", f"{g.intercept_ms:.2f}",
             f"{g.slope_us:.1f}", f"{g.exponent:.2f}", f"{g.ratio:.2f}",
         )
     return table
@@ -192,3 +202,118 @@ def profile_plan(
     out = io.StringIO()
     pstats.Stats(profiler, stream=out).sort_stats("tottime").print_stats(top)
     return out.getvalue()
+
+
+# --------------------------------------------------------------------------- quality
+
+#: (arms, mobile robots, objects, seed): the fixed set of small factories of ``bench quality``.
+QUALITY_SET: tuple[tuple[int, int, int, int], ...] = (
+    (2, 1, 4, 0), (2, 1, 5, 1), (2, 2, 4, 2), (2, 2, 6, 3),
+    (3, 1, 5, 4), (3, 1, 6, 5), (3, 2, 4, 6), (3, 2, 6, 7),
+)
+#: two factories of that set for a smoke run
+QUICK_QUALITY_SET = QUALITY_SET[:2]
+TARGET_SEARCH_RATIO = 1.03  #: target mean makespan of ``search`` over the CP-SAT optimum
+TARGET_SEARCH_S = 1.0  #: target time of ``search`` per factory [s]
+TARGET_CPSAT_S = 30.0  #: target time for CP-SAT to prove optimality [s]
+
+
+@dataclass(frozen=True)
+class QualityRow:
+    """One small factory planned by ``sipp`` in FIFO order, with order search, and by CP-SAT.
+
+    Makespans and the lower bound in [s], times in [s].
+    """
+
+    arms: int
+    mobiles: int
+    objects: int
+    seed: int
+    fifo: float
+    fifo_s: float
+    search: float
+    search_s: float
+    cpsat: float
+    cpsat_s: float
+    cpsat_status: str
+    optimal: bool
+    bound: float  #: the best lower bound known (CP-SAT's or the combinatorial one)
+    valid: bool  #: every plan of the row passes validate_plan
+
+    @property
+    def reference(self) -> float:
+        """The CP-SAT makespan: the optimum when :attr:`optimal`."""
+        return self.cpsat
+
+
+def quality_one(
+    arms: int, mobiles: int, objects: int, seed: int, *, search_time: float, cpsat_time: float
+) -> QualityRow:
+    """Plan one small factory with ``fifo``, ``search`` and ``cpsat`` and compare them."""
+    from mhandling.cpsat import CpsatInfo, plan_cpsat
+    from mhandling.order import plan_ordered
+    from mhandling.solve import annotate_bound
+
+    domain = line_factory(arms, mobiles, objects, seed)
+    t0 = time.perf_counter()
+    fifo = plan_ordered(domain, "sipp", "fifo")
+    t1 = time.perf_counter()
+    search = plan_ordered(domain, "sipp", "search", time_limit=search_time)
+    t2 = time.perf_counter()
+    info = CpsatInfo()
+    cpsat = plan_cpsat(domain, time_limit=cpsat_time, incumbent=search, info=info)
+    t3 = time.perf_counter()
+    annotate_bound(domain, cpsat)
+    valid = all(not validate_plan(p, domain) for p in (fifo, search, cpsat))
+    return QualityRow(
+        arms, mobiles, objects, seed, fifo.makespan, t1 - t0, search.makespan, t2 - t1,
+        cpsat.makespan, t3 - t2, info.status, bool(cpsat.extra["optimal"]),
+        float(cpsat.extra["lower_bound"]), valid,
+    )
+
+
+def bench_quality(
+    factories: Iterable[tuple[int, int, int, int]] = QUALITY_SET,
+    *,
+    search_time: float = TARGET_SEARCH_S,
+    cpsat_time: float = TARGET_CPSAT_S,
+    console: Console | None = None,
+) -> list[QualityRow]:
+    """Plan each small factory ``(arms, mobiles, objects, seed)``; print the quality table."""
+    rows = [
+        quality_one(a, m, n, s, search_time=search_time, cpsat_time=cpsat_time)
+        for a, m, n, s in factories
+    ]
+    console = console if console is not None else Console()
+    console.print(quality_table(rows, search_time, cpsat_time))
+    return rows
+
+
+def quality_table(rows: Sequence[QualityRow], search_time: float, cpsat_time: float) -> Table:
+    """The rows with their ratios to the CP-SAT makespan, and a line of means."""
+    table = Table(
+        title="plan quality on small generated factories (planner sipp)", box=box.SIMPLE_HEAD,
+        pad_edge=False, collapse_padding=True,
+        caption=f"factory: arms-mobiles-objects/seed; makespans \\[s]; ratios to CP-SAT's; "
+        f"times \\[s], search {search_time:g} s and CP-SAT {cpsat_time:g} s at most; opt: "
+        "CP-SAT proved optimality; bound: best lower bound \\[s]",
+    )
+    for name in ("factory", "fifo", "search", "cpsat", "fifo\nratio", "search\nratio",
+                 "search\ntime", "cpsat\ntime", "opt", "bound", "valid"):
+        table.add_column(name, justify="right", no_wrap=True)
+    for r in rows:
+        table.add_row(
+            f"{r.arms}-{r.mobiles}-{r.objects}/{r.seed}", f"{r.fifo:.1f}", f"{r.search:.1f}",
+            f"{r.cpsat:.1f}", f"{r.fifo / r.reference:.3f}", f"{r.search / r.reference:.3f}",
+            f"{r.search_s:.2f}", f"{r.cpsat_s:.1f}", "yes" if r.optimal else "no",
+            f"{r.bound:.1f}", "yes" if r.valid else "[red]NO[/red]",
+        )
+    if rows:
+        n = len(rows)
+        table.add_row(
+            "mean", "", "", "", f"{sum(r.fifo / r.reference for r in rows) / n:.3f}",
+            f"{sum(r.search / r.reference for r in rows) / n:.3f}",
+            f"{sum(r.search_s for r in rows) / n:.2f}", f"{sum(r.cpsat_s for r in rows) / n:.1f}",
+            f"{sum(r.optimal for r in rows)}/{n}", "", "",
+        )
+    return table

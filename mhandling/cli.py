@@ -476,7 +476,8 @@ def bench_plan_cmd(
     seed: Annotated[int, typer.Option(help="Seed of the generated factories.")] = 0,
     quick: Annotated[bool, typer.Option(help="Small sizes only (for a smoke run).")] = False,
 ) -> None:
-    """Plan generated line factories of growing size; print time per object and makespan."""
+    """Plan generated line factories of growing size, up to 20 arms, 8 mobile robots, 3
+    conveyors and 500 objects; print time per object and makespan."""
     from mhandling.bench import QUICK_SIZES, bench_plan
 
     if quick:
@@ -543,6 +544,31 @@ def rollout(
     console.print(
         f"{len(eps)} episodes of {meta['env_id']} ({policy}) in {out}: {len(done)} finished{mean}",
         highlight=False,
+    )
+
+
+@bench_app.command("quality")
+def bench_quality_cmd(
+    search_time: Annotated[
+        float, typer.Option("--search-time", help="Seconds of --order search per factory.")
+    ] = 1.0,
+    cpsat_time: Annotated[
+        float, typer.Option("--cpsat-time", help="Seconds of CP-SAT per factory.")
+    ] = 30.0,
+    quick: Annotated[bool, typer.Option(help="Two factories only (for a smoke run).")] = False,
+) -> None:
+    """Makespans of fifo, search and cpsat on a fixed set of small generated factories, their
+    ratios to CP-SAT's, and solve times."""
+    from mhandling.bench import QUALITY_SET, QUICK_QUALITY_SET, bench_quality
+    from mhandling.order import check_limits
+
+    check_limits(search_time, 1)
+    check_limits(cpsat_time, 1)
+    bench_quality(
+        QUICK_QUALITY_SET if quick else QUALITY_SET,
+        search_time=search_time,
+        cpsat_time=cpsat_time,
+        console=console,
     )
 
 
