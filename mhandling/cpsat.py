@@ -21,8 +21,9 @@ object's graph, so that the choice of path is the solver's, not a list of candid
 The objective is the makespan. Times are integers in milliseconds: durations, travel times
 and releases are rounded up to the millisecond, so that the solution, with its steps given
 their exact durations, keeps every rule (``mhandling validate``). The solver is given the
-plan of the ``sipp`` planner with order ``search`` as a hint and as the incumbent: when
-CP-SAT finds nothing better within its time limit, that plan is returned.
+best plan of the ``sipp`` and ``paper`` planners over queue orders (:func:`default_incumbent`)
+as a hint and as the incumbent: when CP-SAT finds nothing better within its time limit, that
+plan is returned, so ``cpsat`` is never longer than they are.
 
 ``optimal`` in the plan's ``extra`` means: CP-SAT proved optimality over the plans of the model
 (simple paths, one visit per end-effector), with no duration rounded. The solver's bound is
@@ -44,12 +45,12 @@ from ortools.sat.python import cp_model
 from mhandling.bounds import lower_bound, time_on
 from mhandling.commands import merge_commands
 from mhandling.domain import Arc, Domain, ObjectSpec, State
-from mhandling.errors import PlanningError
 from mhandling.graph import object_graph
 from mhandling.order import check_limits, plan_ordered
 from mhandling.plan import ObjectPlan, Plan, Status, Step
 
 SCALE = 1000  #: model time units per second (milliseconds)
+BEST_MAX_INCUMBENT = 7  #: most objects for which the incumbent comes from every queue order
 
 
 @dataclass
@@ -104,7 +105,7 @@ def plan_cpsat(
         time_limit: Solver wall time [s].
         workers: CP-SAT search workers.
         incumbent: A valid plan to start from and to return if CP-SAT does not beat it
-            (default: ``sipp`` with order ``search``).
+            (default: :func:`default_incumbent`).
         info: Filled with the solver's status, bound and times when given.
 
     The plan's ``extra`` holds ``cpsat_status``, ``optimal`` and ``cpsat_bound`` [s].
@@ -113,7 +114,7 @@ def plan_cpsat(
     info = info if info is not None else CpsatInfo()
     t0 = time.perf_counter()
     if incumbent is None:
-        incumbent = plan_ordered(domain, "sipp", "search", time_limit=min(1.0, time_limit / 4))
+        incumbent = default_incumbent(domain, min(1.0, time_limit / 4))
     model = _Model(domain, incumbent, info)
     solver = cp_model.CpSolver()
     solver.parameters.max_time_in_seconds = max(0.05, time_limit - (time.perf_counter() - t0))
@@ -127,7 +128,10 @@ def plan_cpsat(
         info.bound = solver.best_objective_bound / SCALE
         plan = model.extract(solver)
         info.makespan = plan.makespan
-    if plan is None or (not incumbent.skipped and plan.makespan > incumbent.makespan + 1e-6):
+    if plan is None or (len(plan.skipped), plan.makespan - 1e-6) > (
+        len(incumbent.skipped),
+        incumbent.makespan,
+    ):
         info.used_incumbent = True
         info.notes.append("CP-SAT found nothing better: the incumbent plan is returned")
         plan = Plan(domain.scenario, "cpsat", incumbent.objects, incumbent.commands)
@@ -141,6 +145,15 @@ def plan_cpsat(
         }
     )
     return plan
+
+
+def default_incumbent(domain: Domain, time_limit: float) -> Plan:
+    """The best plan of ``sipp`` and ``paper`` over queue orders: every order for at most
+    :data:`BEST_MAX_INCUMBENT` objects, order search (``time_limit`` [s] each)
+    for more."""
+    order = "best" if len(domain.objects) <= BEST_MAX_INCUMBENT else "search"
+    plans = [plan_ordered(domain, p, order, time_limit=time_limit) for p in ("sipp", "paper")]
+    return min(plans, key=lambda p: (len(p.skipped), p.makespan))
 
 
 class _Model:
@@ -171,7 +184,9 @@ class _Model:
         self.makespan = m.new_int_var(0, horizon, "makespan")
         twins: dict[tuple[int, State, State], list[tuple[int, int, cp_model.IntVar]]] = {}
         holds: dict[str, list[_Hold]] = {e: [] for e in ees}
-        self.paths: list[tuple[ObjectSpec, dict[Arc, tuple[cp_model.IntVar, cp_model.IntVar]]]]
+        self.paths: list[
+            tuple[ObjectSpec, dict[Arc, tuple[cp_model.IntVar, cp_model.IntVar]] | None]
+        ]
         self.paths = []
         hint = {op.name: op for op in incumbent.objects} if incumbent is not None else {}
         for k, obj in enumerate(domain.objects):
@@ -181,10 +196,11 @@ class _Model:
                 self.paths.append((obj, {}))
                 continue
             arcs = _useful_arcs(obj)
-            if not arcs:
-                raise PlanningError(
-                    f"{obj.name}: its goal cannot be reached from its initial state"
-                )
+            if not arcs:  # skipped, as the other planners do: it stays where it is
+                iv = m.new_fixed_size_interval_var(0, end_of_time, f"o{k}_stuck")
+                holds[obj.initial.ee].append(_Hold(k, iv, 0, end_of_time, 1, {}, {}, True))
+                self.paths.append((obj, None))
+                continue
             rel = _ticks(obj.release)
             fwd, back = _distances(obj, arcs)
             var: dict[Arc, tuple[cp_model.IntVar, cp_model.IntVar]] = {}
@@ -397,6 +413,10 @@ class _Model:
     def extract(self, solver: cp_model.CpSolver) -> Plan:
         objects = []
         for obj, var in self.paths:
+            if var is None:
+                why = "the goal cannot be reached from the initial state in the object's graph"
+                objects.append(ObjectPlan(obj.name, Status.SKIPPED, (), why))
+                continue
             if obj.initial == obj.goal:
                 objects.append(ObjectPlan(obj.name, Status.PLANNED, ()))
                 continue

@@ -89,3 +89,19 @@ def test_small_factory_plans_every_object(seed: int) -> None:
     plan = plan_domain(d, "sipp")
     assert all(o.status is Status.PLANNED for o in plan.objects)
     assert validate_plan(plan, d) == []
+
+
+def test_conveyors_carry_forward_only_and_plans_stay_valid() -> None:
+    d = line_factory(4, 2, 12, seed=3, n_conveyors=2)
+    belts = [e for e in d.end_effectors if e.kind == "conveyor"]
+    assert [b.name for b in belts] == ["conveyor0", "conveyor1"]
+    assert all(b.movable and b.capacity == 1 for b in belts)
+    for arc in d.objects[0].arcs:
+        if arc.source.ee == arc.target.ee and arc.source.ee.startswith("conveyor"):
+            assert int(arc.target.workspace[1:]) > int(arc.source.workspace[1:])
+    # without conveyors the factory is the one from before they existed
+    assert line_factory(4, 2, 12, seed=3, n_conveyors=0) == line_factory(4, 2, 12, seed=3)
+    plan = plan_domain(d)
+    assert validate_plan(plan, d) == []
+    with pytest.raises(ValueError, match="n_conveyors"):
+        line_factory(2, 1, 3, n_conveyors=2)
