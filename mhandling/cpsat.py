@@ -148,11 +148,11 @@ def plan_cpsat(
 
 
 def default_incumbent(domain: Domain, time_limit: float) -> Plan:
-    """The best plan of ``sipp`` and ``paper`` over queue orders: every order for at most
-    :data:`BEST_MAX_INCUMBENT` objects, order search (``time_limit`` [s] each)
-    for more."""
-    order = "best" if len(domain.objects) <= BEST_MAX_INCUMBENT else "search"
-    plans = [plan_ordered(domain, p, order, time_limit=time_limit) for p in ("sipp", "paper")]
+    """The best plan of ``sipp`` with order search (``time_limit`` [s]) and, for at most
+    :data:`BEST_MAX_INCUMBENT` objects, of ``sipp`` and ``paper`` over every queue order."""
+    plans = [plan_ordered(domain, "sipp", "search", time_limit=time_limit)]
+    if len(domain.objects) <= BEST_MAX_INCUMBENT:
+        plans += [plan_ordered(domain, p, "best") for p in ("sipp", "paper")]
     return min(plans, key=lambda p: (len(p.skipped), p.makespan))
 
 

@@ -28,6 +28,7 @@ Orders are compared by skipped objects first, then makespan, then the sum of del
 from __future__ import annotations
 
 import concurrent.futures
+import dataclasses
 import itertools
 import math
 import random
@@ -36,7 +37,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from mhandling.bounds import lower_bound
-from mhandling.domain import Domain
+from mhandling.domain import Arc, Domain, ObjectSpec
 from mhandling.errors import PlanningError
 from mhandling.plan import Plan
 from mhandling.planner import Checker, QueuePlanner
@@ -55,32 +56,62 @@ class OrderStats:
     """What an order search did."""
 
     order: tuple[str, ...]  #: object names in planning order
+    genes: tuple[Gene, ...]  #: the same with each object's hold-back and avoided end-effector
     key: Key
     evaluated: int  #: orders planned (whole or from a shared prefix)
     seconds: float
 
 
+#: One entry of a planning order: (object index, hold-back [s], what it avoids: end-effectors,
+#: or hand-overs ``"a>b"`` from end-effector ``a`` to ``b``).
+Gene = tuple[int, float, tuple[str, ...]]
+
+
 class _Orders:
-    """Plans orders given as index lists, replanning only past their common prefix."""
+    """Plans orders of genes, replanning only past their common prefix."""
 
     def __init__(
         self, domain: Domain, planner: str, timing: str, checker: Checker | None
     ) -> None:
         self.domain = domain
         self.queue = QueuePlanner(domain, planner, timing=timing, checker=checker)
-        self.pushed: list[int] = []
+        self.pushed: list[Gene] = []
         self.evaluated = 0
+        self._variants: dict[Gene, ObjectSpec] = {}
+        self._arcs: dict[tuple[int, tuple[str, ...]], tuple[Arc, ...]] = {}
 
-    def set_prefix(self, prefix: Sequence[int]) -> None:
+    def object(self, gene: Gene) -> ObjectSpec:
+        """The object of ``gene``: released later by its hold-back, without the arcs of the
+        end-effector it avoids (one arcs tuple per avoided end-effector and object type, so
+        that the planner's search graphs are shared)."""
+        i, delay, avoid = gene
+        obj = self.domain.objects[i]
+        if not delay and not avoid:
+            return obj
+        found = self._variants.get(gene)
+        if found is None:
+            arcs = obj.arcs
+            if avoid:
+                key = (id(obj.arcs), avoid)
+                if key not in self._arcs:
+                    self._arcs[key] = tuple(
+                        a for a in obj.arcs if not any(_avoids(x, a) for x in avoid)
+                    )
+                arcs = self._arcs[key]
+            found = dataclasses.replace(obj, release=obj.release + delay, arcs=arcs)
+            self._variants[gene] = found
+        return found
+
+    def set_prefix(self, prefix: Sequence[Gene]) -> None:
         k = 0
         while k < len(self.pushed) and k < len(prefix) and self.pushed[k] == prefix[k]:
             k += 1
         while len(self.pushed) > k:
             self.queue.pop()
             self.pushed.pop()
-        for i in prefix[k:]:
-            self.queue.push(self.domain.objects[i])
-            self.pushed.append(i)
+        for gene in prefix[k:]:
+            self.queue.push(self.object(gene))
+            self.pushed.append(gene)
 
     def key(self) -> Key:
         skipped = 0
@@ -94,10 +125,29 @@ class _Orders:
                 total += t
         return (skipped, makespan, total)
 
-    def evaluate(self, order: Sequence[int]) -> Key:
+    def evaluate(self, order: Sequence[Gene]) -> Key:
         self.set_prefix(order)
         self.evaluated += 1
         return self.key()
+
+    def holders(self, position: int) -> list[str]:
+        """What the object planned at ``position`` could avoid: the end-effectors it passes
+        through (neither its initial nor its goal holder) and its hand-overs (``"a>b"``)."""
+        obj, op, _ = self.queue.stack[position]
+        ees = {s.target.ee for s in op.steps} - {obj.initial.ee, obj.goal.ee}
+        pairs = {f"{s.source.ee}>{s.target.ee}" for s in op.steps if s.is_transition}
+        return sorted(ees | pairs)
+
+
+def _avoids(avoid: str, arc: Arc) -> bool:
+    """Whether ``arc`` touches end-effector ``avoid``, or is the hand-over ``"a>b"``."""
+    if ">" in avoid:
+        return f"{arc.source.ee}>{arc.target.ee}" == avoid
+    return avoid in (arc.source.ee, arc.target.ee)
+
+
+def _fifo(n: int) -> list[Gene]:
+    return [(i, 0.0, ()) for i in range(n)]
 
 
 def better(a: Key, b: Key) -> bool:
@@ -144,11 +194,16 @@ def plan_ordered(
         domain, planner, order, timing=timing, checker=checker, time_limit=time_limit,
         seed=seed, workers=workers, backend=backend,
     )
-    names = {o.name: i for i, o in enumerate(domain.objects)}
     orders = _Orders(domain, planner, timing, checker)
-    orders.set_prefix([names[n] for n in result.order])
+    orders.set_prefix(result.genes)
     plan = orders.queue.plan()
     plan.extra.update({"order": order, "queue": list(result.order)})
+    held = {domain.objects[i].name: d for i, d, _ in result.genes if d}
+    avoided = {domain.objects[i].name: list(e) for i, _, e in result.genes if e}
+    if held:
+        plan.extra["held_back"] = held
+    if avoided:
+        plan.extra["avoided"] = avoided
     return plan
 
 
@@ -179,8 +234,8 @@ def order_search(
     t0 = time.perf_counter()
     if order == "fifo" or n < 2:
         orders = _Orders(domain, planner, timing, checker)
-        key = orders.evaluate(range(n))
-        return _stats(domain, list(range(n)), key, orders.evaluated, t0)
+        key = orders.evaluate(_fifo(n))
+        return _stats(domain, _fifo(n), key, orders.evaluated, t0)
     if order == "best":
         return _best(domain, planner, timing, checker, t0)
     if workers == 1:
@@ -206,9 +261,11 @@ def check_limits(time_limit: float, workers: int) -> None:
         raise PlanningError(f"workers must be at least 1, got {workers}")
 
 
-def _stats(domain: Domain, order: list[int], key: Key, evaluated: int, t0: float) -> OrderStats:
-    names = tuple(domain.objects[i].name for i in order)
-    return OrderStats(names, key, evaluated, time.perf_counter() - t0)
+def _stats(
+    domain: Domain, order: Sequence[Gene], key: Key, evaluated: int, t0: float
+) -> OrderStats:
+    names = tuple(domain.objects[g[0]].name for g in order)
+    return OrderStats(names, tuple(order), key, evaluated, time.perf_counter() - t0)
 
 
 def _best(
@@ -217,10 +274,10 @@ def _best(
     orders = _Orders(domain, planner, timing, checker)
     n = len(domain.objects)
     earliest = [b.earliest for b in lower_bound(domain).objects]
-    best_order = list(range(n))
+    best_order = _fifo(n)
     best_key = orders.evaluate(best_order)
 
-    def dfs(prefix: list[int], rest: list[int]) -> None:
+    def dfs(prefix: list[Gene], rest: list[int]) -> None:
         nonlocal best_order, best_key
         orders.set_prefix(prefix)
         key = orders.key()
@@ -233,13 +290,13 @@ def _best(
         if key[0] > best_key[0] or (key[0] == best_key[0] and bound >= best_key[1] - EPS):
             return  # nothing below can be strictly better
         for i in rest:
-            dfs([*prefix, i], [j for j in rest if j != i])
+            dfs([*prefix, (i, 0.0, ())], [j for j in rest if j != i])
 
     dfs([], list(range(n)))
     return _stats(domain, best_order, best_key, orders.evaluated, t0)
 
 
-def _rules(domain: Domain) -> list[list[int]]:
+def _rules(domain: Domain) -> list[list[Gene]]:
     """Orders from priority rules on the objects' lower bounds (see the module docstring)."""
     bounds = lower_bound(domain).objects
     n = len(domain.objects)
@@ -248,12 +305,13 @@ def _rules(domain: Domain) -> list[list[int]]:
     path = [b.earliest - o.release for b, o in zip(bounds, domain.objects, strict=True)]
     head = [max((r for _, r, _, _ in b.through), default=b.earliest) for b in bounds]
     idx = range(n)
-    return [
+    rules = [
         sorted(idx, key=lambda i: (earliest[i], i)),
         sorted(idx, key=lambda i: (release[i], -path[i], i)),
         sorted(idx, key=lambda i: (-path[i], release[i], i)),
         sorted(idx, key=lambda i: (head[i], i)),
     ]
+    return [[(i, 0.0, ()) for i in rule] for rule in rules]
 
 
 def _search(
@@ -263,14 +321,14 @@ def _search(
     checker: Checker | None,
     time_limit: float,
     seed: int,
-) -> tuple[list[int], Key, int]:
+) -> tuple[list[Gene], Key, int]:
     """Iterated local search over orders from FIFO and the priority rules."""
     deadline = time.perf_counter() + time_limit
     rng = random.Random(f"mhandling.order/{seed}")
     orders = _Orders(domain, planner, timing, checker)
     n = len(domain.objects)
     floor = lower_bound(domain).value + EPS  # no order can beat it: stop there
-    best = list(range(n))
+    best = _fifo(n)
     best_key = orders.evaluate(best)  # the FIFO incumbent
     for cand in _rules(domain):
         if time.perf_counter() > deadline or best_key[1] <= floor:
@@ -292,26 +350,67 @@ def _search(
     return best, best_key, orders.evaluated
 
 
-def _descend(
-    orders: _Orders, order: list[int], key: Key, rng: random.Random, deadline: float
-) -> tuple[list[int], Key]:
-    """First-improvement descent over single moves (all of them for short queues)."""
+HOLD_BACKS = (0.0, 0.5, 1.0, 2.0, 4.0)  #: hold-backs [s] that local search tries
+
+
+def _moves(orders: _Orders, order: list[Gene], rng: random.Random) -> list[list[Gene]]:
+    """Neighbours of ``order``: one object moved to another place; one object held back (its
+    release later by one of :data:`HOLD_BACKS`); one object kept away from one end-effector of
+    its current path, or allowed back. All of them for short queues, a random sample else."""
     n = len(order)
+    orders.set_prefix(order)
+    out = []
+
+    def moved(i: int, j: int) -> list[Gene]:
+        cand = list(order)
+        cand.insert(j, cand.pop(i))
+        return cand
+
+    def changed(p: int, delay: float, avoid: tuple[str, ...]) -> list[Gene]:
+        cand = list(order)
+        cand[p] = (order[p][0], delay, avoid)
+        return cand
+
+    if n <= 12:
+        out += [moved(i, j) for i, j in itertools.product(range(n), range(n)) if i != j]
+        for p, (_, delay, avoid) in enumerate(order):
+            out += [changed(p, d, avoid) for d in HOLD_BACKS if d != delay]
+            out += [
+                changed(p, delay, tuple(sorted({*avoid, e})))
+                for e in orders.holders(p)
+                if e not in avoid
+            ]
+            out += [changed(p, delay, tuple(x for x in avoid if x != e)) for e in avoid]
+        rng.shuffle(out)
+        return out
+    for _ in range(4 * n):
+        p = rng.randrange(n)
+        kind = rng.random()
+        if kind < 0.6:
+            out.append(moved(p, rng.randrange(n)))
+        elif kind < 0.8:
+            out.append(changed(p, rng.choice(HOLD_BACKS), order[p][2]))
+        else:
+            ees = orders.holders(p)
+            if ees and rng.random() < 0.7:
+                out.append(changed(p, order[p][1], tuple(sorted({*order[p][2], rng.choice(ees)}))))
+            else:
+                out.append(changed(p, order[p][1], ()))
+    return out
+
+
+def _descend(
+    orders: _Orders, order: list[Gene], key: Key, rng: random.Random, deadline: float
+) -> tuple[list[Gene], Key]:
+    """First-improvement descent over :func:`_moves`."""
     improved = True
     while improved and time.perf_counter() < deadline:
         improved = False
-        if n <= 12:
-            moves = [(i, j) for i, j in itertools.product(range(n), range(n)) if i != j]
-            rng.shuffle(moves)
-        else:
-            moves = [(rng.randrange(n), rng.randrange(n)) for _ in range(4 * n)]
-        for i, j in moves:
+        for cand in _moves(orders, order, rng):
             if time.perf_counter() > deadline:
                 break
-            if i == j:
+            if cand == order:
                 continue
-            cand = list(order)
-            cand.insert(j, cand.pop(i))
             k = orders.evaluate(cand)
             if better(k, key):
                 order, key, improved = cand, k, True
@@ -321,7 +420,7 @@ def _descend(
 
 def _worker(
     domain: Domain, planner: str, timing: str, time_limit: float, seed: int
-) -> tuple[list[int], Key, int]:
+) -> tuple[list[Gene], Key, int]:
     return _search(domain, planner, timing, None, time_limit, seed)
 
 
@@ -333,7 +432,7 @@ def _parallel(
     seed: int,
     workers: int,
     backend: str,
-) -> list[tuple[list[int], Key, int]]:
+) -> list[tuple[list[Gene], Key, int]]:
     seeds = [seed * 1000 + w for w in range(workers)]
     if backend == "ray":
         try:

@@ -3,6 +3,8 @@ QueuePlanner's push and pop they are built on."""
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 
 from mhandling.errors import PlanningError
@@ -17,7 +19,7 @@ SMALL = [(2, 1, 5, 0), (2, 2, 4, 3), (3, 1, 6, 4), (3, 2, 5, 1)]
 
 @pytest.mark.parametrize("planner", ["sipp", "paper"])
 @pytest.mark.parametrize(("arms", "mobiles", "objects", "seed"), SMALL)
-def test_search_is_never_worse_than_fifo_and_best_is_the_best_order(
+def test_search_and_best_are_never_worse_than_fifo(
     planner: str, arms: int, mobiles: int, objects: int, seed: int
 ) -> None:
     domain = line_factory(arms, mobiles, objects, seed)
@@ -29,9 +31,28 @@ def test_search_is_never_worse_than_fifo_and_best_is_the_best_order(
         assert [o.name for o in plan.objects] == [o.name for o in domain.objects]
     assert fifo.makespan == plan_domain(domain, planner).makespan
     assert search.makespan <= fifo.makespan + 1e-9
-    assert best.makespan <= search.makespan + 1e-9
+    assert best.makespan <= fifo.makespan + 1e-9
     assert search.extra["order"] == "search"
     assert sorted(search.extra["queue"]) == sorted(o.name for o in domain.objects)
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_best_is_the_shortest_of_every_order(seed: int) -> None:
+    domain = line_factory(2, 1, 4, seed)
+    every = min(
+        plan_domain(domain.with_objects(p)).makespan
+        for p in itertools.permutations(domain.objects)
+    )
+    assert plan_ordered(domain, "sipp", "best").makespan == pytest.approx(every)
+
+
+def test_search_holds_objects_back_and_keeps_them_off_end_effectors() -> None:
+    """Beyond orders: the greedy shortest path of an object can be what makes a plan long."""
+    domain = line_factory(2, 2, 4, seed=2)
+    best = plan_ordered(domain, "sipp", "best")
+    search = plan_ordered(domain, "sipp", "search", time_limit=2.0)
+    assert search.makespan < best.makespan - 1.0
+    assert search.extra.get("avoided") or search.extra.get("held_back")
 
 
 def test_other_orders_beat_fifo_on_small_factories() -> None:
