@@ -130,6 +130,14 @@ def plan(
             "--workers", help="Processes of --order search (default 1); CP-SAT workers (2)."
         ),
     ] = None,
+    backend: Annotated[
+        str,
+        typer.Option(
+            "--backend",
+            help="Where --workers run: processes (default) or ray (a Ray cluster if one is "
+            "running, else a local one; pip install 'mhandling[ray]').",
+        ),
+    ] = "processes",
     timing: TimingOpt = "late",
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print the summary only.")] = False,
     kinematics: Annotated[
@@ -146,13 +154,14 @@ def plan(
 
     from mhandling.commands import describe
     from mhandling.inputs import load_input
-    from mhandling.order import ORDERS, check_limits
+    from mhandling.order import BACKENDS, ORDERS, check_limits
     from mhandling.planner import TIMINGS
     from mhandling.solve import ALL_PLANNERS, solve
 
     _check_choice(planner, ALL_PLANNERS, "--planner")
     _check_choice(order, ORDERS, "--order")
     _check_choice(timing, TIMINGS, "--timing")
+    _check_choice(backend, BACKENDS, "--backend")
     check_limits(1.0 if time_limit is None else time_limit, 1 if workers is None else workers)
     if planner == "cpsat" and kinematics:
         raise PlanningError("--kinematics: the cpsat planner cannot use the kinematic check")
@@ -169,14 +178,15 @@ def plan(
             checker = make_checker(build_scene(_scenario_of(input)))
             result = solve(
                 domain, planner, order, timing=timing, time_limit=time_limit, workers=workers,
-                checker=checker,
+                checker=checker, backend=backend,
             )
         for rejection in checker.rejections:
             console.print(str(rejection), highlight=False, markup=False, soft_wrap=True)
     else:
         with console.status(f"planning with {planner}, order {order}"):
             result = solve(
-                domain, planner, order, timing=timing, time_limit=time_limit, workers=workers
+                domain, planner, order, timing=timing, time_limit=time_limit, workers=workers,
+                backend=backend,
             )
     seconds = time.perf_counter() - t0
     how = planner if planner == "cpsat" else f"{planner}, order {order}"

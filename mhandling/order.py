@@ -441,8 +441,8 @@ def _parallel(
             raise PlanningError(
                 "backend 'ray' needs Ray: pip install 'mhandling[ray]'"
             ) from None
-        if not ray.is_initialized():
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        if not ray.is_initialized():  # joins a running cluster, or starts a local one
+            ray.init(include_dashboard=False, log_to_driver=False)
         task = ray.remote(_worker)
         ref = ray.put(domain)
         return list(ray.get([task.remote(ref, planner, timing, time_limit, s) for s in seeds]))

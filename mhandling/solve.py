@@ -30,6 +30,7 @@ def solve(
     workers: int | None = None,
     checker: Checker | None = None,
     seed: int = 0,
+    backend: str = "processes",
 ) -> Plan:
     """Plan ``domain``; see the module docstring.
 
@@ -42,6 +43,7 @@ def solve(
         workers: Processes of order search (default 1), or CP-SAT's search workers (default 2).
         checker: Arc checker (``sipp`` and ``paper``).
         seed: Seed of order search.
+        backend: ``processes`` or ``ray``, for order search over several workers.
 
     Raises:
         PlanningError: For an unknown or unsupported combination of options.
@@ -70,7 +72,7 @@ def solve(
         plan = plan_ordered(
             domain, planner, order, timing=timing, checker=checker,
             time_limit=1.0 if time_limit is None else time_limit, seed=seed,
-            workers=1 if workers is None else workers,
+            workers=1 if workers is None else workers, backend=backend,
         )
     annotate_bound(domain, plan)
     return plan

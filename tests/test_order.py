@@ -116,3 +116,29 @@ def test_bad_order_options_are_refused() -> None:
         plan_ordered(domain, "sipp", "search", workers=0)
     with pytest.raises(PlanningError, match="unknown planner"):
         plan_ordered(domain, "dijkstra", "fifo")
+
+
+def test_search_over_ray_is_never_worse_than_fifo() -> None:
+    """On a local Ray instance (Ray has no in-process local mode any more)."""
+    import ray
+
+    domain = line_factory(3, 1, 6, seed=4)
+    fifo = plan_ordered(domain, "sipp", "fifo")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        plan = plan_ordered(domain, "sipp", "search", time_limit=0.3, workers=2, backend="ray")
+    finally:
+        ray.shutdown()
+    assert validate_plan(plan, domain) == []
+    assert plan.makespan <= fifo.makespan + 1e-9
+
+
+def test_ray_backend_without_ray_says_how_to_install_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    monkeypatch.setitem(sys.modules, "ray", None)
+    domain = line_factory(2, 1, 4, seed=0)
+    with pytest.raises(PlanningError, match=r"pip install 'mhandling\[ray\]'"):
+        plan_ordered(domain, "sipp", "search", time_limit=0.1, workers=2, backend="ray")
+    with pytest.raises(PlanningError, match="unknown backend"):
+        plan_ordered(domain, "sipp", "search", workers=2, backend="dask")
