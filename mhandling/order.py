@@ -159,6 +159,18 @@ def better(a: Key, b: Key) -> bool:
     return a[2] < b[2] - EPS
 
 
+@dataclass(frozen=True)
+class SearchOptions:
+    """How to plan and search (see :func:`plan_ordered` for each field)."""
+
+    timing: str = "late"
+    checker: Checker | None = None
+    time_limit: float = 1.0  #: [s]
+    seed: int = 0
+    workers: int = 1
+    backend: str = "processes"
+
+
 def plan_ordered(
     domain: Domain,
     planner: str = "sipp",
@@ -190,10 +202,8 @@ def plan_ordered(
         PlanningError: For an unknown option, ``best`` on more than :data:`BEST_MAX` objects,
             or ``backend="ray"`` without Ray installed.
     """
-    result = order_search(
-        domain, planner, order, timing=timing, checker=checker, time_limit=time_limit,
-        seed=seed, workers=workers, backend=backend,
-    )
+    options = SearchOptions(timing, checker, time_limit, seed, workers, backend)
+    result = order_search(domain, planner, order, options)
     orders = _Orders(domain, planner, timing, checker)
     orders.set_prefix(result.genes)
     plan = orders.queue.plan()
@@ -211,15 +221,12 @@ def order_search(
     domain: Domain,
     planner: str = "sipp",
     order: str = "search",
-    *,
-    timing: str = "late",
-    checker: Checker | None = None,
-    time_limit: float = 1.0,
-    seed: int = 0,
-    workers: int = 1,
-    backend: str = "processes",
+    options: SearchOptions | None = None,
 ) -> OrderStats:
     """The planning order that :func:`plan_ordered` uses, with what finding it cost."""
+    opts = options if options is not None else SearchOptions()
+    timing, checker, time_limit = opts.timing, opts.checker, opts.time_limit
+    seed, workers, backend = opts.seed, opts.workers, opts.backend
     if order not in ORDERS:
         raise PlanningError(f"unknown order {order!r}; choose one of {', '.join(ORDERS)}")
     if backend not in BACKENDS:

@@ -4,27 +4,13 @@ and gap it prints and writes; bad options end with one line and exit status 2.""
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import pytest
 
-from mhandling.cli import main
 from mhandling.generate import line_factory
 from mhandling.order import BEST_MAX
-
-
-def run(
-    args: list[str], capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
-) -> tuple[int, str, str]:
-    monkeypatch.setattr(sys, "argv", ["mhandling", *args])
-    try:
-        main()
-        code = 0
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return code, out, err
+from tests.test_bad_input import run
 
 
 @pytest.mark.parametrize(
