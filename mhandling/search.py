@@ -84,7 +84,8 @@ def sipp_search(
     parents: dict[object, tuple[object, Arc | None, float]] = {start: (None, None, 0.0)}
     best: dict[_Key, float] = {start: obj.release}
     gap_of: dict[_Key, Gap] = {start: g0}
-    own_memo: dict[tuple[object, str], tuple[float, str] | None] = {}
+    # per key, the object's own last release time and workspace of each end-effector so far
+    released: dict[_Key, dict[str, tuple[float, str]]] = {start: {}}
     counter = itertools.count()
     # (f, t, tie, key, cursor): a node, or with a cursor the next gap of a transition
     heap: list[tuple[float, float, int, _Key, tuple[_Cursor, int] | None]] = [
@@ -126,8 +127,13 @@ def sipp_search(
             if key in closed or t >= best.get(key, INF) - EPS:
                 continue
             best[key] = t
-            parents[key] = (cur[0], cur[1], t - cur[1].duration)
+            arc = cur[1]
+            tau = t - arc.duration
+            parents[key] = (cur[0], arc, tau)
             gap_of[key] = cur[5].gaps[k]
+            mine = dict(released[cur[0]])  # type: ignore[index]
+            mine[arc.source.ee] = (t, arc.source.workspace)
+            released[key] = mine
             heappush(heap, (f, t, next(counter), key, None))
             continue
         if key in closed or t > best[key] + EPS:
@@ -153,15 +159,14 @@ def sipp_search(
                     best[nkey] = arrive
                     parents[nkey] = (key, arc, t)
                     gap_of[nkey] = gap
+                    released[nkey] = released[key]
                     heappush(heap, (arrive + h_t, arrive, next(counter), nkey, None))
                 continue
             latest = tl_i.end_for(gap, state.workspace) - w_dur  # holder keeps it until the end
             if t > latest + EPS:
                 continue
             tl_j = timelines[arc.target.ee]
-            own = _own_release_memo(parents, own_memo, key, tl_j.ee.name) if (
-                tl_j.tracks_travel
-            ) else None
+            own = released[key].get(tl_j.ee.name) if tl_j.tracks_travel else None
             advance((key, arc, tid, t, latest, tl_j, own), tl_j.first_gap_after(t))
     return None
 
@@ -170,32 +175,6 @@ _Key = tuple[int, float]
 #: A lazily expanded transition: (parent key, arc, target id, parent's arrival, latest start,
 #: taker's timeline, the object's own last release of the taker or None).
 _Cursor = tuple[object, Arc, int, float, float, Timeline, "tuple[float, str] | None"]
-
-
-def _own_release_memo(
-    parents: Mapping[object, tuple[object, Arc | None, float]],
-    memo: dict[tuple[object, str], tuple[float, str] | None],
-    key: object,
-    ee: str,
-) -> tuple[float, str] | None:
-    """:func:`_own_release` with the answers of the path's prefixes remembered."""
-    chain = []
-    found: tuple[float, str] | None = None
-    while key is not None:
-        mk = (key, ee)
-        if mk in memo:
-            found = memo[mk]
-            break
-        parent, arc, tau = parents[key]
-        if arc is not None and arc.source.ee == ee and arc.target.ee != ee:
-            found = (tau + arc.duration, arc.source.workspace)
-            memo[mk] = found
-            break
-        chain.append(mk)
-        key = parent
-    for mk in chain:
-        memo[mk] = found
-    return found
 
 
 def paper_search(

@@ -64,7 +64,9 @@ class Gap:
 class Timeline:
     """Holds of one end-effector and the gaps they leave."""
 
-    __slots__ = ("_gap_his", "_gaps", "_travel", "capacity", "ee", "holds", "tracks_travel")
+    __slots__ = (
+        "_gap_his", "_gaps", "_memo", "_travel", "capacity", "ee", "holds", "tracks_travel",
+    )
 
     def __init__(self, ee: EndEffector, travel: TravelFn) -> None:
         self.ee = ee
@@ -74,6 +76,7 @@ class Timeline:
         self.holds: list[Hold] = []
         self._gaps: list[Gap] | None = None
         self._gap_his: list[float] = []
+        self._memo: dict[tuple[str | None, str], float] = {}  # travel times, asked often
 
     # ---------------------------------------------------------------- edits
 
@@ -113,19 +116,23 @@ class Timeline:
     # ---------------------------------------------------------------- queries
 
     def travel(self, source: str | None, target: str) -> float:
-        return self._travel(source, target)
+        key = (source, target)
+        t = self._memo.get(key)
+        if t is None:
+            t = self._memo[key] = self._travel(source, target)
+        return t
 
     def start_for(self, gap: Gap, ws: str) -> float:
         """Earliest time [s] at which this end-effector can take an object in ``ws``."""
         if gap.lo_ws is None:
             return gap.lo
-        return gap.lo + self._travel(gap.lo_ws, ws)
+        return gap.lo + self.travel(gap.lo_ws, ws)
 
     def end_for(self, gap: Gap, ws: str) -> float:
         """Latest time [s] by which it must have released an object in ``ws``."""
         if gap.hi_ws is None or gap.hi == INF:
             return gap.hi
-        return gap.hi - self._travel(ws, gap.hi_ws)
+        return gap.hi - self.travel(ws, gap.hi_ws)
 
     @property
     def gaps(self) -> list[Gap]:
