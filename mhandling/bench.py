@@ -6,7 +6,8 @@ the total time, the makespan, the skipped objects and whether :func:`validate_pl
 plan. :func:`fit_growth` measures how the time of object ``k`` grows with ``k``, the number of
 objects already planned: the cost of an object depends on the holds the ones before it left.
 Times are wall-clock on one core (the planner is single-threaded), in milliseconds per object
-and seconds in total; the makespan is the plan's, in seconds.
+and seconds in total, with the processor time of the whole plan beside the total (what the wall
+time would be on an idle machine); the makespan is the plan's, in seconds.
 """
 
 from __future__ import annotations
@@ -77,6 +78,7 @@ class BenchRow:
     valid: bool  #: whether validate_plan found no violation
     seconds: tuple[float, ...] = field(default=(), repr=False)  #: per object [s], queue order
     conveyors: int = 0
+    cpu_s: float = math.nan  #: processor time of the whole plan [s] (wall time on a busy machine)
 
     @property
     def growth(self) -> Growth:
@@ -110,16 +112,18 @@ def run_one(
     """Plan one generated factory with ``planner`` and measure it."""
     domain = line_factory(n_arms, n_mobiles, n_objects, seed, n_conveyors=n_conveyors)
     stats = PlanStats()
+    c0 = time.process_time()
     t0 = time.perf_counter()
     plan = plan_domain(domain, planner, stats=stats)
     total = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     seconds = tuple(stats.seconds)
     first, last = _tenths(seconds)
     mean = 1e3 * sum(seconds) / len(seconds) if seconds else math.nan
     return BenchRow(
         planner, n_arms, n_mobiles, n_objects, len(domain.end_effectors), mean, first, last,
         total, plan.makespan, len(plan.skipped), not validate_plan(plan, domain), seconds,
-        n_conveyors,
+        n_conveyors, cpu,
     )
 
 
@@ -153,7 +157,7 @@ def bench_table(rows: Sequence[BenchRow], seed: int = 0) -> Table:
     )
     table.add_column("planner", no_wrap=True)
     for name in ("arms", "mob", "conv", "obj", "EEs", "mean", "first\n10%", "last\n10%",
-                 "total\n\\[s]", "makespan\n\\[s]", "skip"):
+                 "total\n\\[s]", "cpu\n\\[s]", "makespan\n\\[s]", "skip"):
         table.add_column(name, justify="right", no_wrap=True)
     table.add_column("valid", no_wrap=True)
     for r in rows:
@@ -162,7 +166,8 @@ def bench_table(rows: Sequence[BenchRow], seed: int = 0) -> Table:
             r.planner, str(r.arms), str(r.mobiles), str(r.conveyors), str(r.objects),
             str(r.end_effectors),
             f"[red]{mean}[/red]" if r.ms_per_object > TARGET_MS else mean,
-            f"{r.ms_first:.2f}", f"{r.ms_last:.2f}", f"{r.total_s:.3f}", f"{r.makespan:.1f}",
+            f"{r.ms_first:.2f}", f"{r.ms_last:.2f}", f"{r.total_s:.3f}", f"{r.cpu_s:.3f}",
+            f"{r.makespan:.1f}",
             f"[yellow]{r.skipped}[/yellow]" if r.skipped else "0",
             "yes" if r.valid else "[red]NO[/red]",
         )
