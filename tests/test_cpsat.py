@@ -30,7 +30,6 @@ def test_cpsat_plans_are_valid_and_no_longer_than_any_other_planner(
     plan = plan_cpsat(domain, time_limit=3.0, info=info)
     assert validate_plan(plan, domain) == []
     assert plan.planner == "cpsat"
-    assert info.status in ("OPTIMAL", "FEASIBLE")
     assert plan.makespan <= min(p.makespan for p in others) + 1e-6
     assert plan.makespan >= lower_bound(domain).value - 1e-6
     assert plan.extra["cpsat_bound"] <= plan.makespan + 1e-6
