@@ -436,14 +436,17 @@ def test_planning_prints_nothing() -> None:
         "from mhandling.resources import bundled_scenarios\n"
         "from mhandling.scenario import load_scenario\n"
         "from mhandling.sim.scene import build_scene\n"
-        "from mhandling.sim.motion import plan_arm\n"
+        "from mhandling.sim.motion import MotionError, plan_arm\n"
         "s = build_scene(load_scenario(bundled_scenarios()['two_arms_two_mobiles']))\n"
         "d = s.data_at_home()\n"
         "a = np.array([-1.2, 0.9, 0.0, -1.0, 0.0, 0.8, 0.0])\n"
         "b = np.array([0.8, 0.6, 0.0, -0.5, 0.0, 0.8, 0.0])\n"
         "for seed in range(3):\n"
         "    plan_arm(s, d, 'KL', b, q_start=a, seed=seed)\n"
-        "plan_arm(s, d, 'KL', b, q_start=a, planner='rrtstar', timeout=0.05)\n"
+        "try:\n"
+        "    plan_arm(s, d, 'KL', b, q_start=a, planner='rrtstar', timeout=0.05)\n"
+        "except MotionError:\n"  # on a loaded machine 50 ms may not be enough: still silent
+        "    pass\n"
     )
     done = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True
