@@ -144,6 +144,10 @@ POS_TOL = 1e-3
 BASE_PENETRATION = 1e-3
 #: rest height [m] of an object's lowest point above the surface (as the scene builder)
 REST_GAP = 1e-4
+#: how far [m] an arm's tcp backs off along its approach after letting go of an object
+RETREAT = 0.1
+#: joint-space samples checked for collision along the straight path of a retreat
+RETREAT_SAMPLES = 8
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -250,6 +254,10 @@ class StepConversion:
         failed_ee: The end-effector that cannot, or None.
         seconds: Wall time the conversion took [s] (0 for a cached one).
         cached: Whether the result came from a checker's cache.
+        retreat: For a transition from an arm: the giver's configuration with its tcp backed
+            off by :data:`RETREAT` along its approach, gripper open, reached on a straight
+            joint-space path from its configuration at the transfer that is free of collision
+            (the object left where it is); None otherwise.
     """
 
     obj: str
@@ -262,6 +270,7 @@ class StepConversion:
     failed_ee: str | None = None
     seconds: float = 0.0
     cached: bool = False
+    retreat: EEConfig | None = None
 
     @property
     def key(self) -> tuple[State, State]:
@@ -840,6 +849,76 @@ def _solve_arm(
     raise _Failure(state.ee, best[1], best[2])
 
 
+def _prefix_mask(model: mujoco.MjModel, prefixes: Iterable[str]) -> np.ndarray:
+    """Bodies whose name starts with one of ``prefixes``, with their subtrees."""
+    ps = tuple(prefixes)
+    mask = np.zeros(model.nbody, dtype=bool)
+    for b in range(1, model.nbody):
+        mask[b] = model.body(b).name.startswith(ps) or bool(mask[int(model.body_parentid[b])])
+    return mask
+
+
+def _retreat(
+    ctx: _Context, data: mujoco.MjData, obj: str, grasp: EEConfig, allowed: Sequence[str]
+) -> EEConfig:
+    """The giver's retreat after a transfer (see :class:`StepConversion`): its tcp backed off
+    by :data:`RETREAT` along its approach, orientation kept, gripper open; the straight
+    joint-space path there is checked at :data:`RETREAT_SAMPLES` points against everything
+    but its own bodies and the ``allowed`` ones other than ``obj`` (which stays put)."""
+    m = ctx.model
+    ee = grasp.ee
+    info = ctx.info(ee)
+    adr = [int(m.joint(j).qposadr[0]) for j in grasp.joints]
+    saved = data.qpos.copy()
+    for finger in ctx.fingers[ee]:
+        data.qpos[finger] = GRIPPER_OPEN
+    mujoco.mj_kinematics(m, data)
+    tcp = data.site(info.hold_site)
+    rot = tcp.xmat.reshape(3, 3).copy()
+    target = tcp.xpos - RETREAT * rot[:, 2]
+    res = solve_ik(
+        m,
+        data,
+        info.hold_site,
+        info.joints,
+        target,
+        Pose.of(target, rot).quaternion,
+        q0=data.qpos.copy(),
+        pos_tol=POS_TOL,
+        rot_tol=ROT_TOL,
+        seed=0,
+        restarts=0,
+    )
+    own = ctx.mask(ee)
+    skip = _prefix_mask(m, [a for a in allowed if a != names.prefix(obj)])
+    hits: list[str] = []
+    q_from = np.asarray(grasp.q)
+    q_to = res.q[adr]
+    if res.pos_error <= 2 * POS_TOL and res.in_limits:
+        for s in np.linspace(0.0, 1.0, RETREAT_SAMPLES + 1)[1:]:
+            data.qpos[adr] = q_from + s * (q_to - q_from)
+            mujoco.mj_kinematics(m, data)
+            hits = _contacts(m, data, own, skip)
+            if hits:
+                break
+    data.qpos[:] = saved
+    mujoco.mj_kinematics(m, data)
+    if res.pos_error > 2 * POS_TOL or not res.in_limits:
+        raise _Failure(ee, f"cannot back off {RETREAT * 100:.0f} cm along its approach")
+    if hits:
+        raise _Failure(
+            ee, f"backing off along its approach it collides ({', '.join(hits[:3])})", True
+        )
+    return EEConfig(
+        ee,
+        tuple(grasp.joints),
+        tuple(float(v) for v in q_to),
+        Pose.of(target, rot),
+        res.pos_error,
+        res.rot_error,
+    )
+
+
 def _place_base(ctx: _Context, data: mujoco.MjData, ee: str, workspace: str) -> EEConfig:
     """Put mobile robot ``ee`` with its tray under the centre of ``workspace`` (yaw kept),
     checked free of collision with everything but objects and the other roaming robots."""
@@ -935,7 +1014,7 @@ def convert_step(scene: Scene, obj: str, step: Step) -> StepConversion:
     ctx = _ctx(scene)
     t0 = time.perf_counter()
     try:
-        pose, configs = _convert(ctx, obj, step)
+        pose, configs, retreat = _convert(ctx, obj, step)
     except _Failure as f:
         return StepConversion(
             obj,
@@ -949,7 +1028,16 @@ def convert_step(scene: Scene, obj: str, step: Step) -> StepConversion:
             time.perf_counter() - t0,
         )
     return StepConversion(
-        obj, step, _where(step), pose, tuple(configs), True, "", None, time.perf_counter() - t0
+        obj,
+        step,
+        _where(step),
+        pose,
+        tuple(configs),
+        True,
+        "",
+        None,
+        time.perf_counter() - t0,
+        retreat=retreat,
     )
 
 
@@ -957,7 +1045,9 @@ def _where(step: Step) -> str:
     return step.source.workspace if step.is_transition else step.target.workspace
 
 
-def _convert(ctx: _Context, obj: str, step: Step) -> tuple[Pose, list[EEConfig]]:
+def _convert(
+    ctx: _Context, obj: str, step: Step
+) -> tuple[Pose, list[EEConfig], EEConfig | None]:
     src, dst = step.source, step.target
     for s in (src, dst):
         if s.ee not in ctx.scene.end_effectors:
@@ -1032,7 +1122,15 @@ def _convert(ctx: _Context, obj: str, step: Step) -> tuple[Pose, list[EEConfig]]
                     done = True  # its candidates already tried these turns about its approach
                 continue
             solved.sort(key=lambda c: [a.ee for a in arms].index(c.ee))
-            return turned, configs + solved
+            retreat = None
+            if step.is_transition and ctx.info(src.ee).active:
+                giver = next(c for c in solved if c.ee == src.ee)
+                try:
+                    retreat = _retreat(ctx, data, obj, giver, allowed)
+                except _Failure as f:
+                    first = first or f
+                    continue
+            return turned, configs + solved, retreat
         if done:
             break
     assert first is not None
