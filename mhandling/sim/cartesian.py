@@ -144,6 +144,8 @@ POS_TOL = 1e-3
 BASE_PENETRATION = 1e-3
 #: rest height [m] of an object's lowest point above the surface (as the scene builder)
 REST_GAP = 1e-4
+#: height [m] above its resting pose from which an arm lets go of an object it puts down
+PLACE_LIFT = 5e-3
 #: how far [m] an arm's tcp backs off along its approach after letting go of an object
 RETREAT = 0.1
 #: joint-space samples checked for collision along the straight path of a retreat
@@ -779,12 +781,14 @@ def _solve_arm(
     at: Pose,
     allowed: Sequence[str],
     others: Sequence[str] = (),
+    lift: float = 0.0,
 ) -> EEConfig:
-    """IK of arm ``state.ee`` grasping ``obj`` at ``at``, kept clear of the end-effectors
-    ``others`` when it has to; sets its joints in ``data``."""
+    """IK of arm ``state.ee`` grasping ``obj`` at ``at`` (its tcp ``lift`` [m] higher), kept
+    clear of the end-effectors ``others`` when it has to; sets its joints in ``data``."""
     info = ctx.info(state.ee)
     m = ctx.model
     grasp = at.apply(ctx.grasp_local[obj])
+    tcp_at = grasp + np.array([0.0, 0.0, lift])
     prefix = names.prefix(state.ee)
     allowed_pairs = [(prefix, a) for a in allowed]
     fingers = ctx.fingers[state.ee]
@@ -798,7 +802,7 @@ def _solve_arm(
             continue
         for finger in fingers:
             data.qpos[finger] = travel
-        target = Pose.of(grasp, cand.rotation)
+        target = Pose.of(tcp_at, cand.rotation)
         # first plain IK (fast), checked for collisions at the end; when it ends in a
         # collision, again with the arm's self-collision pairs avoided during the iterations
         for pairs in (None, ctx.self_pairs(state.ee, others)):
@@ -807,7 +811,7 @@ def _solve_arm(
                 data,
                 info.hold_site,
                 info.joints,
-                grasp,
+                tcp_at,
                 None if cand.free_turn else target.quaternion,
                 target_axis=cand.rotation[:, 2] if cand.free_turn else None,
                 q0=q0,
@@ -1100,6 +1104,9 @@ def _convert(
     # fails, the other way round
     orders = [arms] if len(arms) < 2 else [arms, arms[::-1]]
     in_air = all(ctx.info(s.ee).active for s in states)
+    # an arm putting the object down holds it PLACE_LIFT above its rest, so that the errors
+    # of the grasp and of the placing do not press it into the surface
+    lift = PLACE_LIFT if step.is_transition and not ctx.info(dst.ee).active else 0.0
     for turned in _turns(ctx, obj, pose, in_air) if sides and not fixed else [pose]:
         done = False
         for order in orders:
@@ -1109,7 +1116,9 @@ def _convert(
             try:
                 for s in order:
                     solved.append(
-                        _solve_arm(ctx, data, obj, s, turned, allowed, [c.ee for c in solved])
+                        _solve_arm(
+                            ctx, data, obj, s, turned, allowed, [c.ee for c in solved], lift
+                        )
                     )
             except _Failure as f:
                 first = first or f
