@@ -2,7 +2,10 @@
 # mobile robot that carries objects without grasping them, and a table; five workspaces in a
 # chain, ws1 to ws5, with the reachability of the original: arm1 {ws1, ws2}, arm2 {ws4, ws5},
 # mobile {ws2, ws3, ws4}, table {ws1, ws5}. Objects start on the table in ws1 and end on it in
-# ws5. Workspaces are listed, with their reachability, rather than derived.
+# ws5. Workspaces are listed, with their reachability, rather than derived. Each arm stands on a
+# 0.45 m pedestal midway between its two workspaces, 0.3 m in front of the line, so that it
+# reaches every slot of the table ends pointing straight down (the ball's grasp centre is only
+# 4 cm above the table).
 format: mhandling-scenario/1
 name: simple_factory
 description: The original framework's simple factory, a chain of five workspaces.
@@ -31,7 +34,7 @@ end_effectors:
   - name: arm1
     kind: arm
     model: kuka_lwr4
-    base: [-1.4, -0.35, 0.4, 90]
+    base: [-1.5, -0.3, 0.45, 90]
     speed: 0.5
     home: ws2
     reach:
@@ -49,7 +52,7 @@ end_effectors:
   - name: arm2
     kind: arm
     model: kuka_lwr4
-    base: [1.4, -0.35, 0.4, 90]
+    base: [1.5, -0.3, 0.45, 90]
     speed: 0.5
     home: ws4
     reach:
