@@ -4,10 +4,12 @@ A scenario (``format: mhandling-scenario/1``) has these sections; lengths in met
 seconds, speeds in metres per second, angles in degrees:
 
 ``object_types``
-    ``NAME: {model, grasps: {GRASP: [FACE, ...]}, orientations: {GRASP: [roll, pitch, yaw]}}``:
-    the grasps an object of this type admits and the faces of the object each one covers, and
-    how an object resting on a surface with a grasp is turned (for the scene; default
-    upright). Two grasps can be exchanged (a grasp
+    ``NAME: {model, grasps: {GRASP: [FACE, ...]}, orientations: {GRASP: [roll, pitch, yaw]},
+    approaches: {GRASP: {direction, closing, point, tilt}}}``: the grasps an object of this
+    type admits and the faces of the object each one covers, how an object resting on a
+    surface with a grasp is turned (for the scene; default upright), and, optionally, how a
+    gripper takes it with an active grasp (see :class:`GraspApproach`; by default from the
+    faces the grasp covers). Two grasps can be exchanged (a grasp
     transition) when they cover disjoint faces and at least one end-effector grasps actively.
 ``end_effectors``
     A list of ``{name, kind, model, base: [x, y, z, yaw] (or a list of such poses for a
@@ -70,12 +72,36 @@ PLANAR_KINDS = {"mobile", "mobile_manipulator"}
 
 
 @dataclass(frozen=True)
+class GraspApproach:
+    """How a gripper takes an object with one grasp, in the object's frame (so that it follows
+    the object's orientation in each state). Every field is optional.
+
+    Attributes:
+        direction: The gripper's approach (its tcp z axis, pointing into the object); None:
+            from the faces the grasp covers (top: the object's -z; side: horizontal, from the
+            arm's base).
+        closing: The fingers' closing axis; None: the object's y for a top approach, across
+            its axis for a side one (made perpendicular to ``direction``).
+        point: Where the tcp goes [m]; None: the model's ``grasp_centre`` site.
+        tilt: For an approach from the arm's base (``direction`` None, side faces), how far
+            it points down from the horizontal [deg].
+    """
+
+    direction: tuple[float, float, float] | None = None
+    closing: tuple[float, float, float] | None = None
+    point: tuple[float, float, float] | None = None
+    tilt: float = 0.0
+
+
+@dataclass(frozen=True)
 class ObjectType:
     name: str
     grasps: Mapping[str, frozenset[str]]  #: grasp -> faces of the object it covers
     model: str | None = None
     #: grasp -> (roll, pitch, yaw) [deg] of the object resting on a surface with that grasp
     orientations: Mapping[str, tuple[float, float, float]] = field(default_factory=dict)
+    #: grasp -> how a gripper takes the object with it (grasps not listed: the defaults)
+    approaches: Mapping[str, GraspApproach] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -259,6 +285,31 @@ class _Reader:
         return Box((lo[0], lo[1], lo[2]), (hi[0], hi[1], hi[2]))
 
 
+def _approach(r: _Reader, raw: Any, entry: str) -> GraspApproach:
+    """One ``approaches`` entry of an object type (see :class:`GraspApproach`)."""
+    m = r.mapping(raw, entry, ("direction", "closing", "point", "tilt"))
+    axes: dict[str, tuple[float, float, float] | None] = {}
+    for key in ("direction", "closing", "point"):
+        if m.get(key) is None:
+            axes[key] = None
+            continue
+        v = r.vec(m[key], f"{entry}.{key}")
+        if key != "point" and math.hypot(*v) < 1e-9:
+            raise r.fail(f"{entry}.{key}", "must not be the zero vector")
+        axes[key] = (v[0], v[1], v[2])
+    d, c = axes["direction"], axes["closing"]
+    if d is not None and c is not None:
+        cross = (d[1] * c[2] - d[2] * c[1], d[2] * c[0] - d[0] * c[2], d[0] * c[1] - d[1] * c[0])
+        if math.hypot(*cross) < 1e-6 * math.hypot(*d) * math.hypot(*c):
+            raise r.fail(f"{entry}.closing", "must not be parallel to the direction")
+    tilt = r.number(m.get("tilt", 0.0), f"{entry}.tilt", minimum=None)
+    if not -90.0 < tilt < 90.0:
+        raise r.fail(f"{entry}.tilt", f"must lie between -90 and 90 degrees, got {tilt:g}")
+    if tilt and d is not None:
+        raise r.fail(f"{entry}.tilt", "applies only without a direction")
+    return GraspApproach(axes["direction"], c, axes["point"], tilt)
+
+
 def _bases(r: _Reader, raw: Any, entry: str, movable: bool) -> dict[str, Any]:
     """``base: [x, y, z, yaw]``, or a list of them for a non-movable end-effector in pieces."""
     if raw is None:
@@ -320,7 +371,7 @@ def scenario_from_dict(data: Any, source: str) -> Scenario:
     otypes: dict[str, ObjectType] = {}
     for tname, raw in r.mapping(top["object_types"], "object_types").items():
         entry = f"object_types.{tname}"
-        m = r.mapping(raw, entry, ("model", "grasps", "orientations"))
+        m = r.mapping(raw, entry, ("model", "grasps", "orientations", "approaches"))
         faces_of: dict[str, frozenset[str]] = {}
         for g, faces in r.mapping(r.need(m, "grasps", entry), f"{entry}.grasps").items():
             fl = r.seq(faces, f"{entry}.grasps.{g}")
@@ -337,7 +388,16 @@ def scenario_from_dict(data: Any, source: str) -> Scenario:
                 )
             v = r.vec(rpy, f"{entry}.orientations.{g}")
             turns[str(g)] = (v[0], v[1], v[2])
-        otypes[str(tname)] = ObjectType(str(tname), faces_of, m.get("model"), turns)
+        approaches: dict[str, GraspApproach] = {}
+        for g, a in r.mapping(m.get("approaches", {}) or {}, f"{entry}.approaches").items():
+            if g not in faces_of:
+                raise r.fail(
+                    f"{entry}.approaches", f"unknown grasp {g!r} (known: {', '.join(faces_of)})"
+                )
+            approaches[str(g)] = _approach(r, a, f"{entry}.approaches.{g}")
+        otypes[str(tname)] = ObjectType(
+            str(tname), faces_of, m.get("model"), turns, approaches
+        )
 
     raw_ees = r.seq(top["end_effectors"], "end_effectors")
     if not raw_ees:
