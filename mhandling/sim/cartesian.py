@@ -107,7 +107,7 @@ import numpy as np
 from mhandling.domain import Arc, ArcKind, Domain, ObjectSpec, State
 from mhandling.plan import Plan, Step
 from mhandling.planner import PlanStats, plan_domain
-from mhandling.scenario import ObjectEntry, Scenario
+from mhandling.scenario import GraspApproach, ObjectEntry, Scenario
 from mhandling.sim import names
 from mhandling.sim.ik import arm_collision_pairs, collision_geoms, solve_ik
 from mhandling.sim.reachability import Z_TOL
@@ -151,6 +151,8 @@ RETREAT = 0.1
 #: joint-space samples checked for collision along the straight path of a retreat
 RETREAT_SAMPLES = 8
 
+_DEFAULT_APPROACH = GraspApproach()
+
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
@@ -159,7 +161,8 @@ class Approach(StrEnum):
     """How an arm's tcp approaches an object for a grasp."""
 
     TOP = "top"  #: along the object's -z
-    SIDE = "side"  #: horizontally from the arm's base
+    SIDE = "side"  #: horizontally from the arm's base (or tilted down from there)
+    FIXED = "fixed"  #: along a direction given in the object's frame (the type's approaches)
 
 
 @dataclass(frozen=True)
@@ -526,7 +529,8 @@ def _object_pose(
     if info.active:
         centre = np.asarray(ctx.sc.workspace(state.workspace).box.centre)
         turned = Pose.of(centre, np.asarray(quat))
-        return Pose.of(centre - turned.matrix @ ctx.grasp_local[obj], np.asarray(quat))
+        local = _grasp_point(ctx, obj, state.grasp)
+        return Pose.of(centre - turned.matrix @ local, np.asarray(quat))
     x, y = xy if xy is not None else slot_xy(ctx.scene, state.workspace, slot)
     surface = _surface(ctx, info, state.workspace, x, y)
     z = surface.position[2] - _bottom(ctx.object_model(obj), quat) + REST_GAP
@@ -609,7 +613,20 @@ def approach_of(faces: Iterable[str]) -> Approach:
 
 
 def _approach(ctx: _Context, obj: str, grasp: str) -> Approach:
+    if _spec(ctx, obj, grasp).direction is not None:
+        return Approach.FIXED
     return approach_of(ctx.sc.object_types[ctx.object_type(obj)].grasps.get(grasp, frozenset()))
+
+
+def _spec(ctx: _Context, obj: str, grasp: str) -> GraspApproach:
+    """The object type's approach for ``grasp`` (the defaults when it lists none)."""
+    return ctx.sc.object_types[ctx.object_type(obj)].approaches.get(grasp, _DEFAULT_APPROACH)
+
+
+def _grasp_point(ctx: _Context, obj: str, grasp: str) -> np.ndarray:
+    """Where the tcp goes for ``grasp``, in the object's frame [m]."""
+    point = _spec(ctx, obj, grasp).point
+    return ctx.grasp_local[obj] if point is None else np.asarray(point, dtype=float)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -627,13 +644,18 @@ def _arm_base(ctx: _Context, ee: str) -> np.ndarray:
 def _candidates(ctx: _Context, obj: str, state: State, at: Pose) -> list[_Candidate]:
     """tcp orientations realising ``state.grasp`` on ``obj`` at ``at``, the preferred first."""
     approach = _approach(ctx, obj, state.grasp)
+    spec = _spec(ctx, obj, state.grasp)
     r_obj = at.matrix
     x_o, y_o, z_o = r_obj[:, 0], r_obj[:, 1], r_obj[:, 2]
-    if approach is Approach.TOP:
+    if approach is Approach.FIXED:
+        assert spec.direction is not None
+        a = _unit(r_obj @ np.asarray(spec.direction, dtype=float))
+        closing = y_o if abs(float(y_o @ a)) < 0.99 else x_o
+    elif approach is Approach.TOP:
         a = -z_o
         closing = y_o
     else:
-        grasp = at.apply(ctx.grasp_local[obj])
+        grasp = at.apply(_grasp_point(ctx, obj, state.grasp))
         d = grasp - _arm_base(ctx, state.ee)
         a = np.zeros(3)
         for raw in (np.array([d[0], d[1], 0.0]), np.array([0.0, 0.0, -1.0])):
@@ -647,16 +669,29 @@ def _candidates(ctx: _Context, obj: str, state: State, at: Pose) -> list[_Candid
         else:  # an object lying with its axis towards the arm and no way down: face-on
             a = -x_o
         closing = _unit(np.cross(z_o, a)) if np.linalg.norm(np.cross(z_o, a)) > 1e-6 else y_o
+        if spec.tilt and abs(a[2]) < 1e-6:  # pitched down from the horizontal
+            t = math.radians(spec.tilt)
+            a = math.cos(t) * a + math.sin(t) * np.array([0.0, 0.0, -1.0])
+    if spec.closing is not None:
+        closing = r_obj @ np.asarray(spec.closing, dtype=float)
     closing = _unit(closing - float(closing @ a) * a)
     x = np.cross(closing, a)
     base = np.column_stack([x, closing, a])
-    free = approach is Approach.TOP and ctx.object_model(obj) in AXISYMMETRIC_MODELS
+    free = (
+        approach is Approach.TOP
+        and spec.closing is None
+        and ctx.object_model(obj) in AXISYMMETRIC_MODELS
+    )
     out = [_Candidate(base, free)]
     if not free:
-        # quarter turns close across the object's axis only for top grasps; for side grasps
-        # (closing across the axis already) only the half turn keeps doing so
+        # quarter turns close across the object's axis only for top grasps whose closing is
+        # not given; otherwise only the half turn (the fingers swapped) keeps the closing
         quarter = 0.5 * math.pi
-        turns = (math.pi,) if approach is Approach.SIDE else (math.pi, quarter, -quarter)
+        turns = (
+            (math.pi, quarter, -quarter)
+            if approach is Approach.TOP and spec.closing is None
+            else (math.pi,)
+        )
         for turn in turns:
             c, s = math.cos(turn), math.sin(turn)
             rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -683,7 +718,7 @@ def grasp_pose(scene: Scene, obj: str, state: State, at: Pose | None = None) -> 
     if not info.active:
         return _surface(ctx, info, state.workspace, pose.position[0], pose.position[1])
     cand = _candidates(ctx, obj, state, pose)[0]
-    return Pose.of(pose.apply(ctx.grasp_local[obj]), cand.rotation)
+    return Pose.of(pose.apply(_grasp_point(ctx, obj, state.grasp)), cand.rotation)
 
 
 # --------------------------------------------------------------------------- conversion
@@ -787,7 +822,7 @@ def _solve_arm(
     clear of the end-effectors ``others`` when it has to; sets its joints in ``data``."""
     info = ctx.info(state.ee)
     m = ctx.model
-    grasp = at.apply(ctx.grasp_local[obj])
+    grasp = at.apply(_grasp_point(ctx, obj, state.grasp))
     tcp_at = grasp + np.array([0.0, 0.0, lift])
     prefix = names.prefix(state.ee)
     allowed_pairs = [(prefix, a) for a in allowed]
@@ -891,7 +926,7 @@ def _retreat(
         pos_tol=POS_TOL,
         rot_tol=ROT_TOL,
         seed=0,
-        restarts=0,
+        restarts=2,
     )
     own = ctx.mask(ee)
     skip = _prefix_mask(m, [a for a in allowed if a != names.prefix(obj)])
@@ -1099,7 +1134,7 @@ def _convert(
     # but where the scene put it, the object may be turned about the vertical (the hand that
     # placed it or holds it turns it); that matters for side grasps only, top grasps try the
     # same turns about their approach
-    sides = any(_approach(ctx, obj, s.grasp) is Approach.SIDE for s in arms)
+    sides = any(_approach(ctx, obj, s.grasp) is not Approach.TOP for s in arms)
     # two arms in a hand-over: the giver first, then the taker kept clear of it; if that
     # fails, the other way round
     orders = [arms] if len(arms) < 2 else [arms, arms[::-1]]
@@ -1107,7 +1142,9 @@ def _convert(
     # an arm putting the object down holds it PLACE_LIFT above its rest, so that the errors
     # of the grasp and of the placing do not press it into the surface
     lift = PLACE_LIFT if step.is_transition and not ctx.info(dst.ee).active else 0.0
-    for turned in _turns(ctx, obj, pose, in_air) if sides and not fixed else [pose]:
+    posed_by = resting if step.is_transition else dst
+    turns = _turns(ctx, obj, pose, in_air, posed_by.grasp) if sides and not fixed else [pose]
+    for turned in turns:
         done = False
         for order in orders:
             data.qpos[:] = start
@@ -1146,13 +1183,13 @@ def _convert(
     raise first
 
 
-def _turns(ctx: _Context, obj: str, pose: Pose, in_air: bool) -> list[Pose]:
+def _turns(ctx: _Context, obj: str, pose: Pose, in_air: bool, grasp: str) -> list[Pose]:
     """``pose`` and its quarter turns about the vertical through the grasp centre (held in
     the air: it stays at the workspace centre) or through the body origin (resting: it stays
     on its spot), or ``pose`` alone for a round object."""
     if ctx.object_model(obj) in AXISYMMETRIC_MODELS:
         return [pose]
-    local = ctx.grasp_local[obj] if in_air else np.zeros(3)
+    local = _grasp_point(ctx, obj, grasp) if in_air else np.zeros(3)
     pivot = pose.apply(local)
     out = []
     for k in range(4):
