@@ -835,8 +835,8 @@ def _solve_arm(
             if best is None:
                 best = (math.inf, "the object is wider than the open gripper there", False)
             continue
-        for finger in fingers:
-            data.qpos[finger] = travel
+        for finger in fingers:  # open, as the kinematic executor leaves them
+            data.qpos[finger] = GRIPPER_OPEN
         target = Pose.of(tcp_at, cand.rotation)
         # first plain IK (fast), checked for collisions at the end; when it ends in a
         # collision, again with the arm's self-collision pairs avoided during the iterations
