@@ -2,7 +2,11 @@
 # two arms and of the table are approximated by cuboids; their intersections are the three
 # workspaces, derived here rather than listed: w1 (table and right arm), w2 (table and both
 # arms), w3 (table and left arm). Three objects cross the table, one of them turned upside
-# down on its way (a re-grasp through the side grasp).
+# down on its way (a re-grasp through the side grasp). The objects stand in a row 0.65 m in
+# front of the arms, where an LWR on the table edge points straight down at them without folding
+# its elbow to the limit; side grasps take the parts low (6 cm and 4 cm above their bottom, clear
+# of a top grasp in a hand-over) and come down at 35 degrees, so that the wrist stays above the
+# table top.
 format: mhandling-scenario/1
 name: dual_arm_table
 description: Fig. 3 and 5 of the paper, two arms and a table with three derived workspaces.
@@ -12,9 +16,11 @@ object_types:
     model: cylinder
     grasps: {top: [top], side: [side], upright: [bottom], flipped: [top]}
     orientations: {flipped: [180, 0, 0]}
+    approaches: {side: {point: [0, 0, 0.06], tilt: 35}}
   box:
     model: box
     grasps: {top: [top], side: [side], upright: [bottom]}
+    approaches: {side: {point: [0, 0, 0.04], tilt: 35}}
 
 end_effectors:
   - name: table
@@ -52,15 +58,15 @@ objects:
   - name: cylinder_upright
     type: cylinder
     release: 0
-    initial: {ee: table, grasp: upright, position: [0.45, -0.1, 0.82]}
-    goal: {ee: table, grasp: upright, position: [-0.45, -0.1, 0.82]}
+    initial: {ee: table, grasp: upright, position: [0.56, 0.05, 0.82]}
+    goal: {ee: table, grasp: upright, position: [-0.56, 0.05, 0.82]}
   - name: cylinder_flipped
     type: cylinder
     release: 1
-    initial: {ee: table, grasp: upright, position: [0.45, 0.1, 0.82]}
-    goal: {ee: table, grasp: flipped, position: [-0.45, 0.1, 0.82]}
+    initial: {ee: table, grasp: upright, position: [0.38, 0.05, 0.82]}
+    goal: {ee: table, grasp: flipped, position: [-0.38, 0.05, 0.82]}
   - name: box
     type: box
     release: 2
-    initial: {ee: table, grasp: upright, position: [-0.45, 0.25, 0.8]}
-    goal: {ee: table, grasp: upright, position: [0.45, 0.25, 0.8]}
+    initial: {ee: table, grasp: upright, position: [-0.2, 0.05, 0.8]}
+    goal: {ee: table, grasp: upright, position: [0.2, 0.05, 0.8]}
