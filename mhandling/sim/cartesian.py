@@ -109,7 +109,7 @@ from mhandling.plan import Plan, Step
 from mhandling.planner import PlanStats, plan_domain
 from mhandling.scenario import GraspApproach, ObjectEntry, Scenario
 from mhandling.sim import names
-from mhandling.sim.ik import arm_collision_pairs, collision_geoms, solve_ik
+from mhandling.sim.ik import PENETRATION, arm_collision_pairs, collision_geoms, solve_ik
 from mhandling.sim.reachability import Z_TOL
 from mhandling.sim.scene import (
     GRIPPER_OPEN,
@@ -147,7 +147,10 @@ REST_GAP = 1e-4
 #: height [m] above its resting pose from which an arm lets go of an object it puts down
 PLACE_LIFT = 5e-3
 #: how far [m] an arm's tcp backs off along its approach after letting go of an object
-RETREAT = 0.1
+RETREAT = 0.08
+#: how far [m] it then lifts the gripper, clear of the object when its holder drives off:
+#: the first of these it can
+RETREAT_LIFTS = (0.2, 0.1, 0.05)
 #: joint-space samples checked for collision along the straight path of a retreat
 RETREAT_SAMPLES = 8
 
@@ -259,10 +262,10 @@ class StepConversion:
         failed_ee: The end-effector that cannot, or None.
         seconds: Wall time the conversion took [s] (0 for a cached one).
         cached: Whether the result came from a checker's cache.
-        retreat: For a transition from an arm: the giver's configuration with its tcp backed
-            off by :data:`RETREAT` along its approach, gripper open, reached on a straight
-            joint-space path from its configuration at the transfer that is free of collision
-            (the object left where it is); None otherwise.
+        retreat: For a transition from an arm: the giver's way out, two configurations: its
+            tcp backed off by :data:`RETREAT` along its approach, then lifted by the first of
+            :data:`RETREAT_LIFTS` it can, gripper open, each reached on a straight joint-space path
+            free of collision (the object left where it is); empty otherwise.
     """
 
     obj: str
@@ -275,7 +278,7 @@ class StepConversion:
     failed_ee: str | None = None
     seconds: float = 0.0
     cached: bool = False
-    retreat: EEConfig | None = None
+    retreat: tuple[EEConfig, ...] = ()
 
     @property
     def key(self) -> tuple[State, State]:
@@ -683,15 +686,13 @@ def _candidates(ctx: _Context, obj: str, state: State, at: Pose) -> list[_Candid
         and ctx.object_model(obj) in AXISYMMETRIC_MODELS
     )
     out = [_Candidate(base, free)]
-    if not free:
-        # quarter turns close across the object's axis only for top grasps whose closing is
-        # not given; otherwise only the half turn (the fingers swapped) keeps the closing
+    if not free and approach is not Approach.FIXED and spec.closing is None:
+        # quarter turns close across the object's axis only for top grasps; for side grasps
+        # (closing across the axis already) only the half turn keeps doing so. A grasp whose
+        # direction or closing the type gives has one candidate: the hand holds the object
+        # the same way in every step, so that consecutive steps agree on where it is.
         quarter = 0.5 * math.pi
-        turns = (
-            (math.pi, quarter, -quarter)
-            if approach is Approach.TOP and spec.closing is None
-            else (math.pi,)
-        )
+        turns = (math.pi,) if approach is Approach.SIDE else (math.pi, quarter, -quarter)
         for turn in turns:
             c, s = math.cos(turn), math.sin(turn)
             rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -899,11 +900,13 @@ def _prefix_mask(model: mujoco.MjModel, prefixes: Iterable[str]) -> np.ndarray:
 
 def _retreat(
     ctx: _Context, data: mujoco.MjData, obj: str, grasp: EEConfig, allowed: Sequence[str]
-) -> EEConfig:
+) -> tuple[EEConfig, ...]:
     """The giver's retreat after a transfer (see :class:`StepConversion`): its tcp backed off
-    by :data:`RETREAT` along its approach, orientation kept, gripper open; the straight
-    joint-space path there is checked at :data:`RETREAT_SAMPLES` points against everything
-    but its own bodies and the ``allowed`` ones other than ``obj`` (which stays put)."""
+    by :data:`RETREAT` along its approach, then lifted by the first of
+    :data:`RETREAT_LIFTS` it can (or not), orientation kept, gripper open; the straight
+    joint-space paths there are checked at
+    :data:`RETREAT_SAMPLES` points each against everything but its own bodies and the
+    ``allowed`` ones other than ``obj`` (which stays put)."""
     m = ctx.model
     ee = grasp.ee
     info = ctx.info(ee)
@@ -914,48 +917,73 @@ def _retreat(
     mujoco.mj_kinematics(m, data)
     tcp = data.site(info.hold_site)
     rot = tcp.xmat.reshape(3, 3).copy()
-    target = tcp.xpos - RETREAT * rot[:, 2]
-    res = solve_ik(
-        m,
-        data,
-        info.hold_site,
-        info.joints,
-        target,
-        Pose.of(target, rot).quaternion,
-        q0=data.qpos.copy(),
-        pos_tol=POS_TOL,
-        rot_tol=ROT_TOL,
-        seed=0,
-        restarts=2,
-    )
+    back = tcp.xpos - RETREAT * rot[:, 2]
     own = ctx.mask(ee)
     skip = _prefix_mask(m, [a for a in allowed if a != names.prefix(obj)])
-    hits: list[str] = []
-    q_from = np.asarray(grasp.q)
-    q_to = res.q[adr]
-    if res.pos_error <= 2 * POS_TOL and res.in_limits:
-        for s in np.linspace(0.0, 1.0, RETREAT_SAMPLES + 1)[1:]:
-            data.qpos[adr] = q_from + s * (q_to - q_from)
-            mujoco.mj_kinematics(m, data)
-            hits = _contacts(m, data, own, skip)
+
+    def segment(q_from: np.ndarray, target: np.ndarray) -> tuple[EEConfig | None, str]:
+        """IK to ``target`` (plain, then keeping the arm clear of itself) and the straight
+        path there from ``q_from``: the configuration, or None and why not."""
+        why = "out of reach"
+        for pairs in (None, ctx.self_pairs(ee)):
+            data.qpos[adr] = q_from
+            res = solve_ik(
+                m,
+                data,
+                info.hold_site,
+                info.joints,
+                target,
+                Pose.of(target, rot).quaternion,
+                q0=data.qpos.copy(),
+                pos_tol=POS_TOL,
+                rot_tol=ROT_TOL,
+                collision_pairs=pairs,
+                seed=0,
+                restarts=2,
+            )
+            if res.pos_error > 2 * POS_TOL or not res.in_limits:
+                continue
+            q_to = res.q[adr]
+            hits: list[str] = []
+            for s in np.linspace(0.0, 1.0, RETREAT_SAMPLES + 1)[1:]:
+                data.qpos[adr] = q_from + s * (q_to - q_from)
+                mujoco.mj_kinematics(m, data)
+                hits = _contacts(m, data, own, skip, PENETRATION)
+                hits += _self_contacts(m, data, own)
+                if hits:
+                    break
             if hits:
+                why = f"it collides ({', '.join(hits[:3])})"
+                continue
+            cfg = EEConfig(
+                ee,
+                tuple(grasp.joints),
+                tuple(float(v) for v in q_to),
+                Pose.of(target, rot),
+                res.pos_error,
+                res.rot_error,
+            )
+            return cfg, ""
+        return None, why
+
+    out: list[EEConfig] = []
+    failure: _Failure | None = None
+    first, why = segment(np.asarray(grasp.q), back)
+    if first is None:
+        failure = _Failure(ee, f"cannot back off along its approach: {why}", "collides" in why)
+    else:
+        out.append(first)
+        for lift in RETREAT_LIFTS:  # as high as it can, or not at all
+            data.qpos[adr] = first.q
+            up, _ = segment(np.asarray(first.q), back + np.array([0.0, 0.0, lift]))
+            if up is not None:
+                out.append(up)
                 break
     data.qpos[:] = saved
     mujoco.mj_kinematics(m, data)
-    if res.pos_error > 2 * POS_TOL or not res.in_limits:
-        raise _Failure(ee, f"cannot back off {RETREAT * 100:.0f} cm along its approach")
-    if hits:
-        raise _Failure(
-            ee, f"backing off along its approach it collides ({', '.join(hits[:3])})", True
-        )
-    return EEConfig(
-        ee,
-        tuple(grasp.joints),
-        tuple(float(v) for v in q_to),
-        Pose.of(target, rot),
-        res.pos_error,
-        res.rot_error,
-    )
+    if failure is not None:
+        raise failure
+    return tuple(out)
 
 
 def _place_base(ctx: _Context, data: mujoco.MjData, ee: str, workspace: str) -> EEConfig:
@@ -984,20 +1012,38 @@ def _place_base(ctx: _Context, data: mujoco.MjData, ee: str, workspace: str) -> 
 
 
 def _contacts(
-    model: mujoco.MjModel, data: mujoco.MjData, own: np.ndarray, skip: np.ndarray
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    own: np.ndarray,
+    skip: np.ndarray,
+    depth: float = BASE_PENETRATION,
 ) -> list[str]:
-    """Bodies other than ``own`` and ``skip`` that ``own``'s geoms penetrate at ``data``."""
+    """Bodies other than ``own`` and ``skip`` that ``own``'s geoms penetrate deeper than
+    ``depth`` [m] at ``data``."""
     mujoco.mj_collision(model, data)
     hits = set()
     for i in range(data.ncon):
         c = data.contact[i]
-        if c.dist >= -BASE_PENETRATION:
+        if c.dist >= -depth:
             continue
         b1, b2 = int(model.geom_bodyid[c.geom1]), int(model.geom_bodyid[c.geom2])
         if own[b1] == own[b2] or skip[b1] or skip[b2]:
             continue
         other = int(c.geom2) if own[b1] else int(c.geom1)
         hits.add(model.geom(other).name or model.body(int(model.geom_bodyid[other])).name)
+    return sorted(hits)
+
+
+def _self_contacts(model: mujoco.MjModel, data: mujoco.MjData, own: np.ndarray) -> list[str]:
+    """Contacts deeper than the motion planner's :data:`~mhandling.sim.ik.PENETRATION` between
+    two bodies of ``own`` at ``data`` (after :func:`_contacts`, which runs the collision
+    detection)."""
+    hits = set()
+    for i in range(data.ncon):
+        c = data.contact[i]
+        b1, b2 = int(model.geom_bodyid[c.geom1]), int(model.geom_bodyid[c.geom2])
+        if c.dist < -PENETRATION and own[b1] and own[b2]:
+            hits.add(f"{model.geom(int(c.geom1)).name} ~ {model.geom(int(c.geom2)).name}")
     return sorted(hits)
 
 
@@ -1086,7 +1132,7 @@ def _where(step: Step) -> str:
 
 def _convert(
     ctx: _Context, obj: str, step: Step
-) -> tuple[Pose, list[EEConfig], EEConfig | None]:
+) -> tuple[Pose, list[EEConfig], tuple[EEConfig, ...]]:
     src, dst = step.source, step.target
     for s in (src, dst):
         if s.ee not in ctx.scene.end_effectors:
@@ -1143,7 +1189,10 @@ def _convert(
     # of the grasp and of the placing do not press it into the surface
     lift = PLACE_LIFT if step.is_transition and not ctx.info(dst.ee).active else 0.0
     posed_by = resting if step.is_transition else dst
-    turns = _turns(ctx, obj, pose, in_air, posed_by.grasp) if sides and not fixed else [pose]
+    # only held in the air may the object turn: a resting pose is where the hand that put it
+    # there left it, and the step that picks it up must agree
+    turnable = sides and not fixed and in_air
+    turns = _turns(ctx, obj, pose, in_air, posed_by.grasp) if turnable else [pose]
     for turned in turns:
         done = False
         for order in orders:
@@ -1153,9 +1202,7 @@ def _convert(
             try:
                 for s in order:
                     solved.append(
-                        _solve_arm(
-                            ctx, data, obj, s, turned, allowed, [c.ee for c in solved], lift
-                        )
+                        _solve_arm(ctx, data, obj, s, turned, allowed, [c.ee for c in solved], lift)
                     )
             except _Failure as f:
                 first = first or f
@@ -1168,7 +1215,7 @@ def _convert(
                     done = True  # its candidates already tried these turns about its approach
                 continue
             solved.sort(key=lambda c: [a.ee for a in arms].index(c.ee))
-            retreat = None
+            retreat: tuple[EEConfig, ...] = ()
             if step.is_transition and ctx.info(src.ee).active:
                 giver = next(c for c in solved if c.ee == src.ee)
                 try:
