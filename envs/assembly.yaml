@@ -1,8 +1,14 @@
 # The paper's Fig. 10: the factory of Fig. 8 (two arms, two mobile robots, two workbenches)
 # assembles two parts. Both must be reoriented on their way: the socket and the L-shaped peg
-# start lying on their sides and must stand upright, the peg inserted into the socket's hole.
-# The reorientation comes out of the graphs: the goal states use other grasps than the initial
+# start lying on their sides and must stand upright on the right workbench, the peg before the
+# socket's hole. # The reorientation comes out of the graphs: the goal states use other grasps than the initial
 # ones, and only some grasp pairs can be exchanged (those that cover disjoint faces). The peg is released later so that it arrives second.
+# The arms take both parts from above at 45 degrees, from the side of the line where they
+# stand, with the fingers across the socket's 9 cm width and across the peg's stem: the
+# approaches are given in each part's frame, so that the same grasp comes from above when the
+# part lies on the table and from its side when it stands on a tray. The socket lies on its
+# back, the peg flat. The peg is set down upright in front of the socket, ready to be inserted
+# (setting one object into another is not modelled yet).
 format: mhandling-scenario/1
 name: assembly
 description: Fig. 10 of the paper, two parts reoriented on their way to be assembled.
@@ -11,11 +17,15 @@ object_types:
   socket:
     model: assembly_socket
     grasps: {top: [top], side: [side], upright: [bottom], lying: [side]}
-    orientations: {lying: [90, 0, 0]}
+    orientations: {lying: [-90, 180, -90], upright: [0, 0, -90]}
+    approaches:
+      top: {direction: [-1, 0, -1], closing: [0, 1, 0], point: [0.07, 0, 0.08]}
   peg:
     model: assembly_peg
     grasps: {top: [top], side: [side], upright: [bottom], lying: [side]}
-    orientations: {lying: [90, 0, 0]}
+    orientations: {lying: [90, 0, 0], upright: [0, 0, 180]}
+    approaches:
+      top: {direction: [0, -1, -1], closing: [1, 0, 0], point: [0, 0.012, 0.03]}
 
 end_effectors:
   - name: table_left
@@ -93,4 +103,4 @@ objects:
     type: peg
     release: 2
     initial: {ee: table_left, grasp: lying, position: [-1.75, 0.1, 0.8]}
-    goal: {ee: table_right, grasp: upright, position: [2.25, 0.0, 0.85]}
+    goal: {ee: table_right, grasp: upright, position: [2.25, -0.18, 0.75]}
