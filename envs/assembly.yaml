@@ -1,8 +1,9 @@
 # The paper's Fig. 10: the factory of Fig. 8 (two arms, two mobile robots, two workbenches)
 # assembles two parts. Both must be reoriented on their way: the socket and the L-shaped peg
 # start lying on their sides and must stand upright on the right workbench, the peg before the
-# socket's hole. # The reorientation comes out of the graphs: the goal states use other grasps than the initial
-# ones, and only some grasp pairs can be exchanged (those that cover disjoint faces). The peg is released later so that it arrives second.
+# socket's hole. The reorientation comes out of the graphs: the goal states use other grasps
+# than the initial ones, and only some grasp pairs can be exchanged (those that cover disjoint
+# faces). The peg is released later so that it arrives second.
 # The arms take both parts from above at 45 degrees, from the side of the line where they
 # stand, with the fingers across the socket's 9 cm width and across the peg's stem: the
 # approaches are given in each part's frame, so that the same grasp comes from above when the
