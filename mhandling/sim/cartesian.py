@@ -46,11 +46,18 @@ Grasp poses (:func:`grasp_pose`)
     anything else             *top* (the fallback)
     ========================  ==============================================================
 
-    A grasp covering both kinds of faces counts as *top*. The inverse kinematics also tries
-    the same approach turned about it by a half turn (the fingers swapped) and, for top
-    grasps, by quarter turns; it leaves the turn free for top grasps of the rotationally
-    symmetric ``cylinder`` and ``ball``. :func:`grasp_pose` returns the first candidate.
-    The tcp z axis is held to the approach within :data:`ROT_TOL` (no tilting).
+    A grasp covering both kinds of faces counts as *top*. The object type's ``approaches``
+    (:class:`~mhandling.scenario.GraspApproach`) override this per grasp, in the object's
+    frame, so that the grasp follows the object's orientation in each state: a ``direction``
+    (*fixed*: the tcp z axis is that direction turned with the object), a ``closing`` axis, a
+    ``point`` for the tcp instead of ``grasp_centre``, a ``tilt`` [deg] pointing a side
+    approach down from the horizontal. The inverse kinematics also tries the same approach
+    turned about it by a half turn (the fingers swapped) and, for top grasps, by quarter turns,
+    unless the type gives the direction or the closing (then the hand holds the object one way
+    only, and consecutive steps agree on where the held object is); it leaves the turn free for
+    top grasps of the rotationally symmetric ``cylinder`` and ``ball``. :func:`grasp_pose`
+    returns the first candidate. The tcp z axis is held to the approach within
+    :data:`ROT_TOL`.
 
 GraphToCartesian (:func:`convert_step`)
     * A grasp transition in workspace ``w``: the object's pose there (resting on the passive
@@ -64,15 +71,25 @@ GraphToCartesian (:func:`convert_step`)
       kept), checked free of collision; a conveyor's pallet position along the belt, within
       the pallet's travel.
 
-    Except at its initial pose (where the scene put it), an object that an arm grasps from the
-    side may be turned about the vertical through its grasp centre by quarter turns (the hand
-    that placed or holds it turns it), so that a handle faces the arm. Each step is converted
-    on its own: such a turn is not carried from one step to the next, nor is a robot's
-    configuration (that is the motion planner's part).
+    Held in the air by arms, an object that an arm grasps other than from the top may be
+    turned about the vertical through its grasp point by quarter turns (the hand that holds it
+    turns it), so that a handle faces the arm. A resting object is never turned: it lies as the
+    hand that put it there left it, so the steps that put it down and pick it up agree. Each
+    step is converted on its own: a robot's configuration is not carried from one step to the
+    next (that is the motion planner's part).
 
-    The fingers are set closed onto the object: along the closing line through the tcp, each
-    finger stops at the object (plus :data:`FINGER_CLEARANCE`); an object in the way of the
-    open fingers fails the grasp. The scene is the ``home`` keyframe: furniture, pedestals and
+    An arm putting an object down on a passive holder holds it :data:`PLACE_LIFT` above its
+    resting pose (the grasp's and the placing's tolerances would otherwise press it into the
+    surface). A transition from an arm also gives the giver's *retreat*
+    (:attr:`StepConversion.retreat`): its tcp backed off by :data:`RETREAT` along its approach,
+    then lifted by the first of :data:`RETREAT_LIFTS` it can reach, each on a straight
+    joint-space path free of collision (with the scene, the arm itself and the object left
+    behind); a giver that cannot back off fails the conversion. The kinematic executor runs it
+    after the release, so that the new holder does not drive the object through the fingers.
+
+    The gripper is open, as the kinematic executor leaves it; the jaw must fit the object
+    along the closing line through the tcp (an object in the way of the open fingers fails the
+    grasp). The scene is the ``home`` keyframe: furniture, pedestals and
     the other arms (at their home posture) are obstacles. Not counted are contacts with the
     object being grasped, with objects resting in the workspace at the start (their pose in
     the plan is not known per step), and with the mobile robots and pallets that take no part

@@ -22,7 +22,13 @@ actuators.
   it stands when the move starts (robots moving at the same time are not anticipated; the
   collision check below tells).
 * A grasp or an ungrasp takes the duration of its arc (the handling time). At its end the
-  object changes holder. An object held by an arm follows the arm's holding frame (``tcp``)
+  object changes holder. An arm that let go then runs the conversion's retreat (backed off
+  along its approach, then lifted; straight joint paths), and the object's new holder does
+  not move before that is done. Within one command, an end-effector releases before it moves
+  empty towards its next object.
+* An arm move whose goal, or the retreat after it, collides with another arm where that one
+  stands waits for it when it is busy; an idle one first goes to its home configuration (the
+  scene's ``home`` keyframe). An object held by an arm follows the arm's holding frame (``tcp``)
   with the relative pose it had when grasped; an object released onto a passive holder (a
   table, a tray, a pallet) is placed at the object pose of the transfer's conversion and then
   follows that holder's surface frame likewise. Objects are placed by setting their free
