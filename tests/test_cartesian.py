@@ -20,6 +20,8 @@ from mhandling.resources import bundled_scenarios
 from mhandling.scenario import Scenario, load_scenario, scenario_from_dict
 from mhandling.sim import names
 from mhandling.sim.cartesian import (
+    RETREAT,
+    RETREAT_LIFTS,
     Approach,
     Pose,
     StepConversion,
@@ -113,13 +115,23 @@ def test_slots_spread_along_y_and_keep_objects_apart() -> None:
     assert poses[0].position[2] == pytest.approx(0.75, abs=1e-3)
 
 
-def test_an_object_held_in_the_air_has_its_grasp_centre_at_the_workspace_centre() -> None:
-    scene = _scene("assembly_chain")
-    pose = object_pose(scene, "box3", State("arm1", "top", "hand12"))
-    centre = np.asarray(scene.scenario.workspace("hand12").box.centre)
-    grasp_local = scene.model.site("box3/grasp_centre").pos
+def test_an_object_held_in_the_air_has_its_grasp_point_at_the_workspace_centre() -> None:
+    # the model's grasp_centre by default; the grasp's own point when the type gives one
+    scene = _scene("two_arms_two_mobiles")
+    pose = object_pose(scene, "object1", State("KL", "top", "left_exchange"))
+    centre = np.asarray(scene.scenario.workspace("left_exchange").box.centre)
+    grasp_local = scene.model.site("object1/grasp_centre").pos
     assert np.linalg.norm(pose.apply(grasp_local) - centre) < 1e-9
     assert pose.angle_to(Pose((0, 0, 0), (1, 0, 0, 0))) < 1e-9  # upright
+
+    chain = _scene("assembly_chain")
+    point = chain.scenario.object_types["box"].approaches["top"].point
+    assert point is not None and point != tuple(chain.model.site("box3/grasp_centre").pos)
+    pose = object_pose(chain, "box3", State("arm1", "top", "hand12"))
+    centre = np.asarray(chain.scenario.workspace("hand12").box.centre)
+    assert np.linalg.norm(pose.apply(point) - centre) < 1e-9
+    tcp = grasp_pose(chain, "box3", State("arm1", "top", "hand12"), pose)
+    assert tcp.pos == pytest.approx(centre)
 
 
 def test_a_lying_object_is_turned_as_the_scenario_says() -> None:
@@ -145,43 +157,96 @@ def test_faces_map_to_approaches_and_unknown_faces_fall_back_to_top() -> None:
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
-def test_top_grasp_poses_point_down_and_side_grasps_come_from_the_arm(name: str) -> None:
+def test_grasp_poses_follow_the_approach_of_each_grasp(name: str) -> None:
+    # top: straight down an upright object; side: horizontal from the arm's base, pitched down
+    # by the grasp's tilt; given: the direction in the object's frame, turned with the object.
+    # The tcp goes to the grasp's point (the model's grasp_centre by default).
     scene = _scene(name)
     sc = scene.scenario
     data = scene.data_at_home()
     checked = 0
     for entry in sc.objects:
-        faces = sc.object_types[entry.type].grasps
+        otype = sc.object_types[entry.type]
         for ee in sc.end_effectors:
             if not scene.end_effectors[ee.name].active:
                 continue
             for grasp in ee.grasps.get(entry.type, ()):
+                spec = otype.approaches.get(grasp)
                 for ws in sc.workspaces:
                     if ee.name not in ws.reached_by:
                         continue
                     state = State(ee.name, grasp, ws.name)
                     pose = grasp_pose(scene, entry.name, state)
                     obj = object_pose(scene, entry.name, state)
-                    grasp_local = scene.model.site(f"{entry.name}/grasp_centre").pos
-                    assert np.linalg.norm(pose.pos - obj.apply(grasp_local)) < 1e-9
+                    point = (
+                        spec.point
+                        if spec is not None and spec.point is not None
+                        else scene.model.site(f"{entry.name}/grasp_centre").pos
+                    )
+                    assert np.linalg.norm(pose.pos - obj.apply(point)) < 1e-9
                     z = pose.matrix[:, 2]
-                    if approach_of(faces[grasp]) is Approach.TOP:
-                        assert z == pytest.approx([0.0, 0.0, -1.0], abs=1e-9), state
+                    if spec is not None and spec.direction is not None:
+                        d = obj.matrix @ np.asarray(spec.direction, dtype=float)
+                        assert z == pytest.approx(d / np.linalg.norm(d), abs=1e-9), state
+                    elif approach_of(otype.grasps[grasp]) is Approach.TOP:
+                        assert z == pytest.approx(-obj.matrix[:, 2], abs=1e-9), state
                     else:
+                        tilt = math.radians(spec.tilt if spec is not None else 0.0)
                         base = data.body(f"{ee.name}/base").xpos
                         towards = pose.pos - base
                         towards[2] = 0.0
-                        assert abs(z[2]) < 1e-9, state
-                        assert z @ towards / np.linalg.norm(towards) > 0.999, state
+                        assert z[2] == pytest.approx(-math.sin(tilt), abs=1e-9), state
+                        assert z @ towards / np.linalg.norm(towards) == pytest.approx(
+                            math.cos(tilt), abs=1e-3
+                        ), state
+                    if spec is not None and spec.closing is not None:
+                        c = obj.matrix @ np.asarray(spec.closing, dtype=float)
+                        assert abs(pose.matrix[:, 1] @ c) / np.linalg.norm(c) > 0.999, state
                     checked += 1
     assert checked > 0
 
 
-def test_a_top_grasp_of_a_lying_object_comes_along_its_axis() -> None:
+def test_a_grasp_given_in_the_parts_frame_comes_from_above_when_it_lies() -> None:
+    # the socket's top grasp comes at 45 degrees from the arm's side of the line, in its own
+    # frame: down onto the part lying on its back, and down onto it standing on a tray
     scene = _scene("assembly")
-    at = object_pose(scene, "socket", State("table_left", "lying", "left_table"))
-    pose = grasp_pose(scene, "socket", State("KL", "top", "left_table"), at)
-    assert pose.matrix[:, 2] == pytest.approx(-at.matrix[:, 2], abs=1e-9)
+    lying = object_pose(scene, "socket", State("table_left", "lying", "left_table"))
+    down = grasp_pose(scene, "socket", State("KL", "top", "left_table"), lying)
+    assert down.matrix[:, 2] == pytest.approx([0.0, math.sqrt(0.5), -math.sqrt(0.5)], abs=1e-9)
+    upright = object_pose(scene, "socket", State("M1", "upright", "left_exchange"))
+    onto = grasp_pose(scene, "socket", State("KL", "top", "left_exchange"), upright)
+    assert onto.matrix[:, 2] == pytest.approx(down.matrix[:, 2], abs=1e-9)
+    # the fingers close across the socket's 9 cm width (its y axis) in both
+    for pose, at in ((down, lying), (onto, upright)):
+        assert abs(pose.matrix[:, 1] @ at.matrix[:, 1]) == pytest.approx(1.0)
+    # and both convert: picked up lying, put down upright on M1's tray
+    for step in (
+        Step(State("table_left", "lying", "left_table"), State("KL", "top", "left_table"), 0, 1),
+        Step(State("KL", "top", "left_exchange"), State("M1", "upright", "left_exchange"), 0, 1),
+    ):
+        conv = convert_step(scene, "socket", step)
+        assert conv.ok, conv.reason
+
+
+def test_a_giver_backs_off_along_its_approach_then_lifts() -> None:
+    scene = _scene("two_arms_two_mobiles")
+    step = Step(State("KL", "top", "left_exchange"), State("M1", "bottom", "left_exchange"), 0, 2)
+    conv = convert_step(scene, "object1", step)
+    assert conv.ok, conv.reason
+    kl = conv.config("KL")
+    assert kl.target is not None
+    assert [r.ee for r in conv.retreat] == ["KL", "KL"]
+    back, up = (r.target for r in conv.retreat)
+    assert back is not None and up is not None
+    approach = kl.target.matrix[:, 2]
+    # 5 mm above the rest when it lets go, then 8 cm back along the approach, then up
+    assert back.pos == pytest.approx(kl.target.pos - RETREAT * approach, abs=2e-3)
+    lift = up.pos - back.pos  # straight up, by the first of the lifts it can reach
+    assert lift[:2] == pytest.approx([0.0, 0.0], abs=2e-3)
+    assert min(abs(lift[2] - h) for h in RETREAT_LIFTS) < 2e-3
+    # an arm taking an object does not retreat, nor does a passive holder
+    take = Step(State("M1", "bottom", "right_exchange"), State("KR", "top", "right_exchange"), 0, 2)
+    assert convert_step(scene, "object1", take).retreat == ()
 
 
 def test_a_passive_holder_grasps_with_its_surface_under_the_object() -> None:
@@ -316,61 +381,32 @@ def test_a_mobile_manipulator_moves_its_base_and_arm() -> None:
 
 # --------------------------------------------------------------------------- bundled plans
 
-# Why the plain (kinematics-blind) sipp plans do not convert: the planner picks the cheapest
-# grasps, mostly top grasps, and the arms cannot point their gripper straight down at those
-# spots (the workspace checks of mhandling.sim.reachability pass there only with the gripper
-# tilted by 40-65 degrees), or reach low over a table without hitting it.
-# The steps of the plain sipp plans (planned without the checker) that do not convert, with
-# why; the test pins them exactly, so that a layout or grasp change that fixes or breaks a
-# step shows. Fixing them is the work of the issue "From graph plan to motion".
-#   assembly: KL's top grasp of a lying part comes in sideways at table height and hits the
-#     table (a lying part needs a grasp from above on the face that is now on top);
-#   assembly_chain: top grasps out of reach pointing down at input, belt1, belt5, output and
-#     in the air at hand12 ... hand45;
-#   dual_arm_table: left_arm's side grasp low over the table hits it with its wrist, and it
-#     cannot point down at the box's spot in w3;
-#   simple_factory: the ball's top grasp brings the gripper's pads into the table.
+# The steps of the plain (kinematics-blind) sipp plans that do not convert, with why; the test
+# pins them exactly, so that a layout or grasp change that fixes or breaks a step shows. The
+# planner picks the cheapest grasps without knowing the arms:
+#   assembly_chain: a side grasp handed to a top grasp in the air cannot back off 8 cm (the
+#     wrist would come too close to its base), and the pitcher's handle grasp folds the wrist
+#     into itself where the handle points away from the arm;
+#   dual_arm_table: a top grasp handed to a side grasp above w2 leaves the taker's wrist too
+#     close to its base (the elbow at its limit).
+# The kinematic plans go around them (test_kinematic_plans_of_the_bundled_scenarios_...).
 KNOWN_FAILURES: dict[str, set[str]] = {
-    "assembly": {
-        "peg: table_left/lying@left_table -> KL/top@left_table",
-        "socket: table_left/lying@left_table -> KL/top@left_table",
-    },
+    "assembly": set(),
     "assembly_chain": {
-        "ball2: arm5/upper@belt5 -> arm5/upper@output",
-        "ball2: arm5/upper@output -> output_table/lower@output",
-        "ball2: input_table/lower@input -> arm1/upper@input",
-        "box3: arm1/top@hand12 -> arm2/side@hand12",
-        "box3: arm1/top@input -> arm1/top@hand12",
         "box3: arm2/side@hand23 -> arm3/top@hand23",
-        "box3: arm3/top@hand23 -> arm3/top@hand34",
-        "box3: arm3/top@hand34 -> arm4/side@hand34",
         "box3: arm4/side@hand45 -> arm5/top@hand45",
-        "box3: arm5/top@hand45 -> arm5/top@output",
-        "cylinder1: arm1/top@belt1 -> conveyor/bottom@belt1",
-        "cylinder1: arm5/top@belt5 -> arm5/top@output",
-        "cylinder1: arm5/top@output -> output_table/bottom@output",
-        "cylinder1: conveyor/bottom@belt5 -> arm5/top@belt5",
-        "cylinder1: input_table/bottom@input -> arm1/top@input",
-        "cylinder5: arm1/top@hand12 -> arm2/side@hand12",
-        "cylinder5: arm1/top@input -> arm1/top@hand12",
-        "cylinder5: arm5/top@belt5 -> arm5/top@output",
-        "cylinder5: conveyor/bottom@belt5 -> arm5/top@belt5",
+        "cylinder5: arm2/side@hand23 -> arm3/top@hand23",
+        "cylinder5: arm4/side@hand45 -> arm5/top@hand45",
         "pitcher4: arm1/handle@hand12 -> arm2/rim@hand12",
-        "pitcher4: arm2/rim@hand12 -> arm2/rim@hand23",
-        "pitcher4: arm2/rim@hand23 -> arm3/handle@hand23",
         "pitcher4: arm3/handle@hand34 -> arm4/rim@hand34",
-        "pitcher4: arm4/rim@hand34 -> arm4/rim@hand45",
-        "pitcher4: arm4/rim@hand45 -> arm5/handle@hand45",
+        "pitcher4: arm5/handle@output -> output_table/bottom@output",
     },
     "dual_arm_table": {
-        "box: table/upright@w3 -> left_arm/top@w3",
-        "cylinder_flipped: left_arm/side@w3 -> table/flipped@w3",
-        "cylinder_upright: left_arm/side@w3 -> table/upright@w3",
+        "box: left_arm/top@w2 -> right_arm/side@w2",
+        "cylinder_flipped: right_arm/top@w2 -> left_arm/side@w2",
+        "cylinder_upright: right_arm/top@w2 -> left_arm/side@w2",
     },
-    "simple_factory": {
-        "ball: arm2/upper@ws5 -> table/lower@ws5",
-        "ball: table/lower@ws1 -> arm1/upper@ws1",
-    },
+    "simple_factory": set(),
     "two_arms_one_mobile": set(),
     "two_arms_two_mobiles": set(),
 }
@@ -392,18 +428,9 @@ def test_steps_of_the_sipp_plan_convert_but_the_known_failures(name: str) -> Non
     assert all(c.reason for convs in conversions.values() for c in convs if not c.ok)
 
 
-# objects that no kinematically feasible path takes to their goal (grasp by grasp, the
-# checker rejects every route): the lying parts (KL's only grasp disjoint from "lying" is top,
-# and its wrist hits the table there), the balls (top grasps only, out of reach pointing down),
-# the flipped cylinder (only side grasps can put it down flipped, low over the table)
-SKIPPED = {
-    "assembly": {"socket", "peg"},
-    "assembly_chain": {"ball2"},
-    "dual_arm_table": {"cylinder_flipped"},
-    "simple_factory": {"ball"},
-    "two_arms_one_mobile": set(),
-    "two_arms_two_mobiles": set(),
-}
+# objects that no kinematically feasible path takes to their goal: none since the layouts and
+# grasps serve every object (the lying parts, the balls and the flipped cylinder were)
+SKIPPED: dict[str, set[str]] = {name: set() for name in SCENARIOS}
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
@@ -501,10 +528,13 @@ def test_plan_cli_backtracks_on_arcs_the_scene_cannot_realise(
 
     from mhandling.cli import main
 
-    monkeypatch.setattr(sys, "argv", ["mhandling", "plan", "simple_factory", "--kinematics", "-q"])
+    monkeypatch.setattr(sys, "argv", ["mhandling", "plan", "dual_arm_table", "--kinematics", "-q"])
     with pytest.raises(SystemExit) as exc:
         main()
     assert exc.value.code in (0, None)
     out = capsys.readouterr().out
-    assert "ball: table/lower@ws1 -> arm1/upper@ws1 rejected (arm1:" in out
-    assert "planned 2, skipped 1" in out
+    assert (
+        "cylinder_upright: right_arm/top@w2 -> left_arm/side@w2 rejected (left_arm: no "
+        "inverse-kinematics solution" in out
+    )
+    assert "planned 3, skipped 0" in out
