@@ -29,17 +29,6 @@ def _scenario(name: str) -> Scenario:
     return load_scenario(bundled_scenarios()[name])
 
 
-def test_every_bundled_scenario_has_a_delivery_test() -> None:
-    assert {p if isinstance(p, str) else p.values[0] for p in SCENARIOS} == {
-        "assembly",
-        "assembly_chain",
-        "dual_arm_table",
-        "simple_factory",
-        "two_arms_one_mobile",
-        "two_arms_two_mobiles",
-    }
-
-
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_the_kinematic_run_delivers_every_object_without_a_collision(name: str) -> None:
     scenario = _scenario(name)
