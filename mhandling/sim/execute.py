@@ -23,13 +23,14 @@ actuators.
   collision check below tells).
 * A grasp or an ungrasp takes the duration of its arc (the handling time). At its end the
   object changes holder. An arm that let go then runs the conversion's retreat (backed off
-  along its approach, then lifted; straight joint paths), and the object's new holder does
-  not move before that is done. Within one command, an end-effector releases before it moves
-  empty towards its next object.
-* An arm move whose goal, or the retreat after it, collides with another arm where that one
-  stands waits for it when it is busy; an idle one first goes to its home configuration (the
-  scene's ``home`` keyframe). An object held by an arm follows the arm's holding frame (``tcp``)
-  with the relative pose it had when grasped; an object released onto a passive holder (a
+  along its approach, then lifted; straight joint paths), part of its release. Within one
+  command, an end-effector releases before it moves empty towards its next object.
+* An arm move whose goal collides with another arm where that one stands, or whose workspace
+  (grown by :data:`ARM_CLEARANCE`) holds another arm's tcp, waits for that arm when it is
+  busy; an idle one first goes to its home configuration (the scene's ``home`` keyframe).
+  The two arms of a hand-over are exempt.
+* An object held by an arm follows the arm's holding frame (``tcp``) with the relative pose
+  it had when grasped; an object released onto a passive holder (a
   table, a tray, a pallet) is placed at the object pose of the transfer's conversion and then
   follows that holder's surface frame likewise. Objects are placed by setting their free
   joint every control step (no dynamics, no welds).
@@ -102,6 +103,7 @@ from mhandling.errors import MhandlingError
 from mhandling.plan import Action, ActionType, Command, Plan, Step, holds_of
 from mhandling.sim.cartesian import Pose, StepConversion, convert_step, domain_of, goal_pose
 from mhandling.sim.failures import FailureInjector, FailureRule
+from mhandling.sim.ik import PENETRATION as MOTION_PENETRATION
 from mhandling.sim.motion import (
     BASE_HEADROOM,
     JointPath,
@@ -136,6 +138,8 @@ RETREAT = 0.08
 WAIT_STEP = 0.5
 #: ... for at most this long [s] before it fails
 WAIT_LIMIT = 120.0
+#: an idle arm whose tcp is this close [m] to the workspace another arm moves to goes home
+ARM_CLEARANCE = 0.15
 #: replans per run at most (each removes at least one arc, so this only bounds the work)
 MAX_REPLANS = 50
 
@@ -359,6 +363,12 @@ class _Failure:
     step: Step
     reason: str
     rule: FailureRule | None
+
+
+def _moves_empty(a: Action) -> bool:
+    """Whether ``a`` is a move towards an object (queued after the same command's other
+    actions of its end-effector)."""
+    return a.type is ActionType.MOVE and not a.loaded
 
 
 def _base(ee: str) -> list[str]:
@@ -671,7 +681,9 @@ class Executor:
                 if any(q.action.ee in self.running or self.queues[q.action.ee] for q in cmd):
                     break
                 self.groups += 1
-                for q in cmd:
+                # an end-effector lets go of what it holds before it moves empty towards its
+                # next object (the two share a command when that move takes no planned time)
+                for q in sorted(cmd, key=lambda q: _moves_empty(q.action)):
                     self.queues[q.action.ee].append(replace(q, group=self.groups))
                 self.moving = {q.action.ee for q in cmd if q.action.type is ActionType.MOVE} | {
                     ee for ee, task in self.running.items() if task.traj is not None
@@ -806,12 +818,71 @@ class Executor:
             return False
         if not self.scene.end_effectors[a.ee].active:
             return False
+        if self._arm_in_the_way(a, k):
+            return True
         step = self.steps[a.object][k]
         if not step.is_transition:
             return False
         partner = step.target.ee if step.source.ee == a.ee else step.source.ee
         other = self.running.get(partner)
         return other is not None and other.action.type is ActionType.MOVE and other.traj is not None
+
+    def _arm_in_the_way(self, a: Action, k: int) -> bool:
+        """Whether the goal of arm move ``a`` (step ``k``'s configuration) collides with another
+        arm where that one stands (at the motion planner's penetration). A busy one is waited
+        for; an idle one is first sent to its home configuration (the scene's ``home``
+        keyframe), a move out of the way like a mobile robot's parking, and waited for."""
+        conv = self._conv(a.object, k)
+        if not conv.ok:
+            return False
+        try:
+            cfg = conv.config(a.ee)
+        except KeyError:
+            return False
+        model, data = self.scene.model, self.world.data
+        view = mujoco.MjData(model)
+        view.qpos[:] = data.qpos
+        for i, v in zip(self._qadr(cfg.joints), cfg.q, strict=True):
+            view.qpos[i] = v
+        mujoco.mj_kinematics(model, view)
+        mujoco.mj_collision(model, view)
+        arms = {e for e, info in self.scene.end_effectors.items() if info.active}
+        blockers = set()
+        for i in range(view.ncon):
+            c = view.contact[i]
+            if c.dist >= -MOTION_PENETRATION:
+                continue
+            ea, eb = geom_entity(model, c.geom1), geom_entity(model, c.geom2)
+            for e, other in ((ea, eb), (eb, ea)):
+                if e == a.ee and other in arms and other != a.ee:
+                    blockers.add(other)
+        # an arm standing with its gripper in the workspace (grown by ARM_CLEARANCE) is in the
+        # way too, though the goal may just miss it: the path there would not
+        from mhandling.sim import names
+
+        box = self.scene.scenario.workspace(a.workspace).box.grown(ARM_CLEARANCE)
+        step = self.steps[a.object][k]
+        partners = {step.source.ee, step.target.ee} if step.is_transition else {a.ee}
+        blockers -= partners  # the two arms of a hand-over are solved together
+        for other in arms - partners:
+            p = data.site(names.tcp_site(other)).xpos
+            if all(box.lo[i] <= p[i] <= box.hi[i] for i in range(3)):
+                blockers.add(other)
+        for other in sorted(blockers):
+            if other in self.running or self.queues.get(other):
+                continue  # busy: wait for it
+            joints = tuple(self.scene.end_effectors[other].joints)
+            qadr = self._qadr(joints)
+            q0 = self.world.joint_positions(qadr)
+            q1 = np.array([self.scene.home[i] for i in qadr])
+            try:
+                path = plan_arm(self.scene, data, other, q1, q_start=q0, seed=self.seed)
+            except MotionError:
+                return False  # the move itself fails and says why
+            traj = time_parameterize(JointPath(joints, path.waypoints))
+            self.running[other] = _Task(a, -1, self.t, traj.duration, traj, qadr, parking=True)
+            self._say(f"home {other} gives way to {a.ee}")
+        return bool(blockers)
 
     def _start(self, item: _Queued) -> _Task | None:
         """Start ``item`` now; None when it is a move whose goal is taken by something that
@@ -915,9 +986,11 @@ class Executor:
             self.pending = _Failure(a.object, self.steps[a.object][k], text, rule)
 
     def _add_retreat(self, task: _Task) -> None:
-        """After its handling time, the releasing arm draws its gripper back by
-        :data:`RETREAT` along its approach axis (the holding frame's z), orientation kept,
-        so that the object can be carried away without touching the fingers. The task
+        """After its handling time, the releasing arm draws its gripper back: along the
+        conversion's retreat when it has one (backed off along the approach, then lifted, see
+        :attr:`~mhandling.sim.cartesian.StepConversion.retreat`), else by :data:`RETREAT`
+        along its approach axis (the holding frame's z), orientation kept, so that the object
+        can be carried away without touching the fingers. The task
         ends when the retreat does; no retreat is made when the inverse kinematics or the
         collision check refuses it."""
         from mhandling.sim import names
@@ -927,6 +1000,15 @@ class Executor:
         model, data = self.scene.model, self.world.data
         joints = tuple(names.arm_joints(ee))
         qadr = self._qadr(joints)
+        planned = [r for r in self._conv(obj, task.step_index).retreat if r.ee == ee]
+        if planned and all(r.joints == joints for r in planned):
+            # the conversion's retreat: backed off, then lifted (checked when converted)
+            q_now = self.world.joint_positions(qadr)
+            path_q = np.vstack([q_now, *[np.asarray(r.q) for r in planned]])
+            traj = time_parameterize(JointPath(joints, path_q))
+            task.traj, task.qadr, task.delay = traj, qadr, task.duration
+            task.duration += traj.duration
+            return
         site = model.site(names.tcp_site(ee)).id
         pos = data.site_xpos[site].copy()
         mat = data.site_xmat[site].reshape(3, 3)
