@@ -11,8 +11,7 @@ import pytest
 
 from mhandling.resources import bundled_scenarios
 from mhandling.scenario import Scenario, load_scenario
-from mhandling.sim import cartesian
-from mhandling.sim.execute import POS_TOLERANCE, ROT_TOLERANCE
+from mhandling.sim.execute import POS_TOLERANCE, ROT_TOLERANCE, Executor
 from mhandling.sim.run import run_scenario
 
 #: runs longer than about 20 s on this machine (whole run: scene, kinematic plan, execution)
@@ -56,7 +55,7 @@ def test_without_the_retreat_the_released_object_is_dragged_through_the_fingers(
 ) -> None:
     # the run's collision check at work: when KL lets go of a cylinder on M1's tray and stays
     # where it is, M1 drives the cylinder out through KL's open fingers
-    monkeypatch.setattr(cartesian, "_retreat", lambda *args: ())
+    monkeypatch.setattr(Executor, "_add_retreat", lambda self, task: None)
     report = run_scenario(_scenario("two_arms_one_mobile"))
     assert report["collisions"], "expected the check to see the fingers in the cylinder"
     assert all("KL/gripper/" in c and "/cylinder_collision" in c for c in report["collisions"])
