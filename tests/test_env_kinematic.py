@@ -41,11 +41,13 @@ def test_started_arcs_run_in_mujoco_with_their_executed_durations() -> None:
 
 
 def test_a_failed_motion_leaves_the_object_where_it_was() -> None:
-    env = HandlingEnv("dual_arm_table", mode="kinematic")
+    # the left arm's first motion fails (an injected failure: since the idle right arm gives
+    # way, no motion of this factory fails by itself)
+    env = HandlingEnv("dual_arm_table", mode="kinematic", failures=["ee=left_arm,times=1"])
     steps = run(env, 40)
     failures = [f for *_, f in steps if f]
-    assert failures, "the left arm's reach into the right arm's workspace collides"
-    assert "in collision" in failures[0][0]
+    assert failures, "the left arm's motion was to fail"
+    assert "injected failure" in failures[0][0]
     core = env.core
     for i in np.flatnonzero(~core.moving):
         assert (
