@@ -15,7 +15,7 @@ from mhandling.sim.execute import POS_TOLERANCE, ROT_TOLERANCE, Executor
 from mhandling.sim.run import run_scenario
 
 #: runs longer than about 20 s on this machine (whole run: scene, kinematic plan, execution)
-SLOW = {"assembly", "assembly_chain"}
+SLOW = {"assembly_chain"}
 
 SCENARIOS = [
     pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n
