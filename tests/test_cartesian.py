@@ -412,7 +412,13 @@ KNOWN_FAILURES: dict[str, set[str]] = {
 }
 
 
-@pytest.mark.parametrize("name", SCENARIOS)
+#: the whole-plan conversions of the five-arm chain take about a minute each
+WHOLE_PLANS = [
+    pytest.param(n, marks=pytest.mark.slow) if n == "assembly_chain" else n for n in SCENARIOS
+]
+
+
+@pytest.mark.parametrize("name", WHOLE_PLANS)
 def test_steps_of_the_sipp_plan_convert_but_the_known_failures(name: str) -> None:
     loaded = load_input(name)
     scene = _scene(name)
@@ -433,7 +439,7 @@ def test_steps_of_the_sipp_plan_convert_but_the_known_failures(name: str) -> Non
 SKIPPED: dict[str, set[str]] = {name: set() for name in SCENARIOS}
 
 
-@pytest.mark.parametrize("name", SCENARIOS)
+@pytest.mark.parametrize("name", WHOLE_PLANS)
 def test_kinematic_plans_of_the_bundled_scenarios_convert_step_by_step(name: str) -> None:
     scenario = load_scenario(bundled_scenarios()[name])
     scene = _scene(name)
