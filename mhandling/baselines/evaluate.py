@@ -1,0 +1,127 @@
+"""Evaluation of a policy over a fixed set of episodes.
+
+Episode ``k`` of an evaluation is reset with seed ``EVAL_SEED + seed + k``: evaluation seeds
+start at one million, training seeds (``mhandling train --seed``, and the demonstrations of
+behaviour cloning) stay below it, so no evaluation episode is one that training was reset
+with. On the bundled factories every episode is the same factory; on ``RandomFactory-v0`` the
+seed draws the factory.
+
+Figures (:class:`Evaluation`): the makespan [s] of the episodes that delivered every object
+(mean and population standard deviation; ``None`` when none did), the success rate (episodes
+terminated with every object delivered), the invalid-action rate (refused actions over all
+decisions) and decisions per second (policy and environment together, wall time on one core).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mhandling.baselines.errors import RunError
+
+#: First seed of the evaluation episodes; training seeds must stay below it.
+EVAL_SEED = 1_000_000
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """What :func:`evaluate` measured (the JSON of ``mhandling evaluate --json``)."""
+
+    policy: str
+    env: str
+    mode: str
+    episodes: int
+    seed: int  #: first evaluation seed
+    makespan_mean: float | None  #: [s], successful episodes only
+    makespan_std: float | None  #: [s]
+    makespan_min: float | None
+    makespan_max: float | None
+    success_rate: float
+    invalid_action_rate: float
+    decisions_per_second: float
+    decisions: int
+    makespans: tuple[float | None, ...]  #: per episode, ``None`` when it did not finish
+
+    def dump(self) -> dict[str, Any]:
+        data = asdict(self)
+        data["makespans"] = list(self.makespans)
+        return data
+
+    def write(self, path: str | Path) -> None:
+        Path(path).write_text(json.dumps(self.dump(), indent=1) + "\n")
+
+
+def evaluate(
+    policy: str | Path,
+    env_id: str,
+    *,
+    episodes: int = 10,
+    seed: int = 0,
+    mode: str = "abstract",
+    env_kwargs: dict[str, Any] | None = None,
+) -> Evaluation:
+    """Run ``policy`` (a name or a saved policy, :func:`~mhandling.baselines.policies.make_policy`)
+    for ``episodes`` episodes of ``env_id`` from seed ``EVAL_SEED + seed``."""
+    from mhandling.baselines.policies import NAMED_POLICIES, find_saved, make_policy
+    from mhandling.rollout import make_env
+
+    if episodes < 1:
+        raise RunError(f"episodes must be at least 1, got {episodes}")
+    kwargs = dict(env_kwargs or {})
+    if str(policy) not in NAMED_POLICIES:
+        saved = find_saved(policy)
+        import yaml
+
+        kwargs = {
+            **yaml.safe_load((saved.folder / "config.yml").read_text()).get("env_kwargs", {}),
+            **kwargs,
+        }
+    if mode != "abstract":
+        kwargs["mode"] = mode
+    env = make_env(env_id, **kwargs)
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+        first = EVAL_SEED + seed
+        act = make_policy(policy, env, first)
+        makespans: list[float | None] = []
+        decisions = invalid = 0
+        elapsed = 0.0
+        for k in range(episodes):
+            obs, info = env.reset(seed=first + k)
+            done = False
+            t0 = time.perf_counter()
+            while not done:
+                obs, _, terminated, truncated, info = env.step(act(obs))
+                decisions += 1
+                invalid += bool(info["invalid"])
+                done = terminated or truncated
+            elapsed += time.perf_counter() - t0
+            makespans.append(float(info["makespan"]) if terminated else None)
+        done_ms = np.array([m for m in makespans if m is not None], dtype=float)
+        name = env.spec.id if env.spec is not None else env_id
+    finally:
+        env.close()
+    have = done_ms.size > 0
+    return Evaluation(
+        policy=str(policy),
+        env=name,
+        mode=mode,
+        episodes=episodes,
+        seed=first,
+        makespan_mean=float(done_ms.mean()) if have else None,
+        makespan_std=float(done_ms.std()) if have else None,
+        makespan_min=float(done_ms.min()) if have else None,
+        makespan_max=float(done_ms.max()) if have else None,
+        success_rate=done_ms.size / episodes,
+        invalid_action_rate=invalid / max(decisions, 1),
+        decisions_per_second=decisions / elapsed if elapsed > 0 else float("inf"),
+        decisions=decisions,
+        makespans=tuple(makespans),
+    )
