@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import csv
 import json
-import sys
 from pathlib import Path
 
 import pytest
@@ -15,7 +14,7 @@ from mhandling.baselines.config import ALGOS, load_config
 from mhandling.baselines.errors import BaselineConfigError, RunError
 from mhandling.baselines.evaluate import EVAL_SEED, evaluate
 from mhandling.baselines.train import TrainingInterrupted, latest_checkpoint, train
-from mhandling.cli import main
+from tests.test_bad_input import run
 
 ENV = "TwoArmsOneMobile-v0"
 RESULT_ENVS = (
@@ -24,16 +23,6 @@ RESULT_ENVS = (
     "SimpleFactory-v0",
     "RandomFactory-v0",
 )
-
-
-def run(
-    args: list[str], capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
-) -> tuple[int, str, str]:
-    monkeypatch.setattr(sys, "argv", ["mhandling", *args])
-    with pytest.raises(SystemExit) as exc:
-        main()
-    out, err = capsys.readouterr()
-    return int(exc.value.code or 0), out, err
 
 
 def small_config(tmp_path: Path, algo: str, **extra: object) -> Path:

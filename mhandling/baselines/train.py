@@ -268,6 +268,27 @@ def _learn(
         ) from None
 
 
+def _new_model(
+    cls: Any, cfg: BaselineConfig, vec: Any, seed: int, run: Path, hyper: dict[str, Any]
+) -> Any:
+    """A fresh model of ``cls`` with ``hyper``; settings it refuses raise :class:`RunError`."""
+    try:
+        return cls(
+            cfg.policy,
+            vec,
+            policy_kwargs=cfg.policy_kwargs or None,
+            seed=seed,
+            device="cpu",
+            verbose=0,
+            tensorboard_log=_tensorboard(run),
+            **hyper,
+        )
+    except (TypeError, ValueError, AssertionError) as exc:
+        raise RunError(
+            f"{cfg.source}: {cfg.env}: the settings do not make a {cfg.algo} model ({exc})"
+        ) from None
+
+
 def _train_rl(
     cfg: BaselineConfig,
     env_id: str,
@@ -289,21 +310,7 @@ def _train_rl(
         elif resume and (run / "model.zip").is_file():
             model = cls.load(str(run / "model.zip"), env=vec, device="cpu")
         else:
-            try:
-                model = cls(
-                    cfg.policy,
-                    vec,
-                    policy_kwargs=cfg.policy_kwargs or None,
-                    seed=seed,
-                    device="cpu",
-                    verbose=0,
-                    tensorboard_log=_tensorboard(run),
-                    **cfg.hyperparameters,
-                )
-            except (TypeError, ValueError, AssertionError) as exc:
-                raise RunError(
-                    f"{cfg.source}: {cfg.env}: the settings do not make a {cfg.algo} model ({exc})"
-                ) from None
+            model = _new_model(cls, cfg, vec, seed, run, cfg.hyperparameters)
         remaining = cfg.n_timesteps - model.num_timesteps
         if remaining > 0:
             _learn(model, cfg, run, remaining, report, extra, cfg.algo)
@@ -341,16 +348,7 @@ def _train_bc(
             model = cls.load(str(ckpt[0]), env=vec, device="cpu")
             start = min(ckpt[1], cfg.n_timesteps)
         else:
-            model = cls(
-                cfg.policy,
-                vec,
-                policy_kwargs=cfg.policy_kwargs or None,
-                seed=seed,
-                device="cpu",
-                verbose=0,
-                tensorboard_log=_tensorboard(run),
-                **hp["finetune"],
-            )
+            model = _new_model(cls, cfg, vec, seed, run, hp["finetune"])
         curve = (run / "bc_curve.csv").open("a", newline="")
         writer = csv.writer(curve)
         if start == 0:
