@@ -12,8 +12,8 @@ and mode: makespan mean and standard deviation [s] over successful episodes, rat
 expert's mean, success rate, invalid-action rate, decisions per second, training budget and
 time, and whether a target is met: MaskablePPO within 10% of the expert on the bundled
 factories; on ``RandomFactory-v0`` the generalization is reported without a target),
-``comparison.png`` (makespan by policy, and the learning curves: makespan of the training
-episodes, a moving mean over 50, against the expert's makespan as a line), and
+``comparison.png`` (makespan by policy, and the learning curves: makespan of the finished
+training episodes, a moving mean over up to 50, against the expert's makespan as a line), and
 ``evaluations/<Env>/<policy>.json``. With ``save_policies`` the MaskablePPO and behaviour
 cloning models are copied to ``<save_policies>/<algo>_<Env>/`` (model, config, curves).
 """
@@ -250,7 +250,9 @@ def plot(rows: Sequence[Row], path: Path, window: int = 50) -> None:
                 ax.text(x, 0, "no\nsuccess", ha="center", va="bottom", fontsize=8)
         ax.set_title(env)
         ax.set_ylabel("makespan [s]")
-        ax.tick_params(axis="x", rotation=45)
+        ax.tick_params(axis="x", rotation=60)
+        for label in ax.get_xticklabels():
+            label.set_horizontalalignment("right")
         ax = axes[1][col]
         for r in mine:
             if r.curve is None:
@@ -261,13 +263,20 @@ def plot(rows: Sequence[Row], path: Path, window: int = 50) -> None:
             if xs.size == 0:
                 ax.plot([], [], label=f"{r.policy} (no success)")
                 continue
-            w = min(window, ys.size)
+            w = min(window, max(1, ys.size // 4))
             smooth = np.convolve(ys, np.ones(w) / w, mode="valid")
-            ax.plot(xs[w - 1 :], smooth, label=r.policy)
+            few = smooth.size < 20
+            ax.plot(
+                xs[w - 1 :],
+                smooth,
+                "o-" if few else "-",
+                ms=3,
+                label=f"{r.policy} ({xs.size} done)",
+            )
         if expert is not None:
             ax.axhline(expert, color="tab:green", linestyle="--", label="expert")
         ax.set_xlabel("training steps")
-        ax.set_ylabel(f"training makespan [s], mean of {window}")
+        ax.set_ylabel(f"training makespan [s], moving mean (up to {window})")
         ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
