@@ -93,6 +93,7 @@ def test_bad_bc_finetune_key_and_missing_entry(tmp_path: Path) -> None:
         (["evaluate", "no/such/run", ENV], "no/such/run: no such run folder or policy"),
         (["evaluate", "expert", ENV, "--episodes", "0"], "episodes must be at least 1"),
         (["compare", ENV, "--algo", "sac"], "unknown algorithm 'sac'"),
+        (["evaluate", "expert", ENV, "--mode", "physics"], "mode 'physics' is not available"),
     ],
 )
 def test_bad_arguments_exit_2(
@@ -188,6 +189,19 @@ def test_behaviour_cloning_reproduces_the_expert(tmp_path: Path) -> None:
     assert json.loads(demos.read_text())["policy"] == "expert"
     ev = evaluate(result.run, ENV, episodes=2)
     assert ev.success_rate == 1.0 and ev.makespan_mean == pytest.approx(37.0)
+
+
+def test_behaviour_cloning_then_maskable_ppo_fine_tuning(tmp_path: Path) -> None:
+    cfg = small_config(
+        tmp_path, "bc", n_timesteps=50, finetune_timesteps=128, finetune={"n_steps": 64}
+    )
+    result = train("bc", ENV, out=tmp_path / "runs", config_dir=cfg)
+    from sb3_contrib import MaskablePPO
+
+    model = MaskablePPO.load(str(result.model))
+    assert model.num_timesteps >= 128 and model.n_steps == 64
+    assert len(list(csv.DictReader((result.run / "bc_curve.csv").open()))) == 50
+    assert (result.run / "curve.csv").is_file()  # the fine-tuning's training episodes
 
 
 def test_interrupted_training_keeps_a_checkpoint_and_resumes(tmp_path: Path) -> None:
