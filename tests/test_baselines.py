@@ -93,7 +93,7 @@ def test_bad_bc_finetune_key_and_missing_entry(tmp_path: Path) -> None:
         (["evaluate", "no/such/run", ENV], "no/such/run: no such run folder or policy"),
         (["evaluate", "expert", ENV, "--episodes", "0"], "episodes must be at least 1"),
         (["compare", ENV, "--algo", "sac"], "unknown algorithm 'sac'"),
-        (["evaluate", "expert", ENV, "--mode", "physics"], "mode 'physics' is not available"),
+        (["evaluate", "expert", ENV, "--mode", "dream"], "unknown mode 'dream'"),
     ],
 )
 def test_bad_arguments_exit_2(
