@@ -607,15 +607,23 @@ def _known_pose(ctx: _Context, obj: str, which: str) -> Pose:
 
 def _pose_in_plan(ctx: _Context, obj: str, state: State) -> tuple[Pose, bool]:
     """The object's pose in ``state`` within a plan (its initial or goal pose for those
-    states, slot 0 elsewhere) and whether it is fixed: only the initial pose is, since the
+    states, above its goal spot when an arm holds it in its goal's workspace, slot 0
+    elsewhere) and whether it is fixed: only the initial pose is, since the
     scene puts the object there; elsewhere a hand places it and may turn it about the
     vertical."""
     entry = ctx.entries[obj]
     if state == _as_state(entry.initial):
         return _known_pose(ctx, obj, "initial"), True
-    if state == _as_state(entry.goal):
+    goal = _as_state(entry.goal)
+    if state == goal:
         return _known_pose(ctx, obj, "goal"), False
-    return _object_pose(ctx, obj, state, 0, None), False
+    pose = _object_pose(ctx, obj, state, 0, None)
+    if state.workspace == goal.workspace and ctx.info(state.ee).active:
+        # held in the workspace of its goal: above its goal spot, where it will be set down,
+        # not at the workspace's centre where other objects may already stand
+        spot = _known_pose(ctx, obj, "goal")
+        pose = Pose((spot.position[0], spot.position[1], pose.position[2]), pose.quaternion)
+    return pose, False
 
 
 # --------------------------------------------------------------------------- grasp poses
