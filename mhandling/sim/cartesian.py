@@ -657,6 +657,11 @@ def _grasp_point(ctx: _Context, obj: str, grasp: str) -> np.ndarray:
     return ctx.grasp_local[obj] if point is None else np.asarray(point, dtype=float)
 
 
+def grasp_point(scene: Scene, obj: str, grasp: str) -> np.ndarray:
+    """Where the tool centre point goes for ``grasp`` of ``obj``, in the object's frame [m]."""
+    return _grasp_point(_ctx(scene), obj, grasp)
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 

@@ -101,7 +101,14 @@ import numpy as np
 from mhandling.domain import Arc, Domain, ObjectSpec, State
 from mhandling.errors import MhandlingError
 from mhandling.plan import Action, ActionType, Command, Plan, Step, holds_of
-from mhandling.sim.cartesian import Pose, StepConversion, convert_step, domain_of, goal_pose
+from mhandling.sim.cartesian import (
+    Pose,
+    StepConversion,
+    convert_step,
+    domain_of,
+    goal_pose,
+    grasp_point,
+)
 from mhandling.sim.failures import FailureInjector, FailureRule
 from mhandling.sim.ik import PENETRATION as MOTION_PENETRATION
 from mhandling.sim.motion import (
@@ -898,7 +905,7 @@ class Executor:
                 check = getattr(self.world, "check_grasp", None)  # the physics world's reach
                 arm = self.scene.end_effectors[a.ee].active
                 if check is not None and a.type is ActionType.GRASP and arm:
-                    check(a.object, a.ee)
+                    check(a.object, a.ee, grasp_point(self.scene, a.object, step.target.grasp))
                 dur = step.end - step.start
                 dur = dur if dur > 0 else DEFAULT_HANDLING
                 self.transfer_times.setdefault((a.object, k), []).append(t)

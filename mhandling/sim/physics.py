@@ -374,15 +374,24 @@ class PhysicsWorld(KinematicWorld):
         now = self.object_pose(obj)
         self.holders[obj] = Holder(ee, site, r.T @ (now.pos - p), r.T @ now.matrix)
 
-    def check_grasp(self, obj: str, ee: str) -> None:
+    def check_grasp(self, obj: str, ee: str, point: np.ndarray | None = None) -> None:
         """Whether arm ``ee`` can grasp ``obj`` where both are now.
 
+        Args:
+            obj: The object.
+            ee: The arm.
+            point: Where the grasp puts the tool centre point, in the object's frame [m]
+                (default: the object's grasp centre site).
+
         Raises:
-            GraspError: The object's grasp centre is farther than :data:`GRASP_REACH` from
-                the gripper's tool centre point.
+            GraspError: That point is farther than :data:`GRASP_REACH` from the gripper's
+                tool centre point.
         """
         tcp = self.data.site(names.tcp_site(ee)).xpos
-        centre = self.data.site(f"{obj}{names.SEP}grasp_centre").xpos
+        if point is None:
+            centre = self.data.site(f"{obj}{names.SEP}grasp_centre").xpos
+        else:
+            centre = self.object_pose(obj).apply(point)
         gap = float(np.linalg.norm(centre - tcp))
         if gap > GRASP_REACH:
             raise GraspError(ee, obj, gap)
