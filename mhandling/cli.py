@@ -177,15 +177,26 @@ def plan(
         with console.status("building the scene and checking arcs with inverse kinematics"):
             checker = make_checker(build_scene(_scenario_of(input)))
             result = solve(
-                domain, planner, order, timing=timing, time_limit=time_limit, workers=workers,
-                checker=checker, backend=backend,
+                domain,
+                planner,
+                order,
+                timing=timing,
+                time_limit=time_limit,
+                workers=workers,
+                checker=checker,
+                backend=backend,
             )
         for rejection in checker.rejections:
             console.print(str(rejection), highlight=False, markup=False, soft_wrap=True)
     else:
         with console.status(f"planning with {planner}, order {order}"):
             result = solve(
-                domain, planner, order, timing=timing, time_limit=time_limit, workers=workers,
+                domain,
+                planner,
+                order,
+                timing=timing,
+                time_limit=time_limit,
+                workers=workers,
                 backend=backend,
             )
     seconds = time.perf_counter() - t0
@@ -371,6 +382,10 @@ def run(
         ),
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of motion planning and failures.")] = 0,
+    frames: Annotated[
+        Path | None,
+        typer.Option("--frames", help="With --video: also write six frames of it as one PNG."),
+    ] = None,
 ) -> None:
     """Plan with the kinematic check, execute the plan in MuJoCo (replanning after failed
     motions) and report the run; exit 0 when every object is delivered, 1 otherwise."""
@@ -382,7 +397,14 @@ def run(
     ensure_gl()
     from mhandling.sim.run import run_command
 
+    if frames is not None and video is None:
+        raise PlanningError("--frames needs --video (the frames are taken from the video)")
     status = run_command(input, mode, video, json_out, console, failures=failures, seed=seed)
+    if frames is not None and video is not None:
+        from mhandling.sim.video import frame_sheet
+
+        times = frame_sheet(video, frames)
+        console.print(f"frames at {', '.join(f'{t:.0f}' for t in times)} s -> {frames}")
     if status:
         raise typer.Exit(status)
 

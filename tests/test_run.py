@@ -164,3 +164,20 @@ def test_an_object_no_feasible_path_delivers_stops_the_run_with_the_arc_and_caus
         capsys,
         monkeypatch,
     )
+
+
+def test_a_frame_sheet_shows_frames_spread_over_the_video(tmp_path: Path) -> None:
+    from mhandling.sim.video import frame_sheet
+
+    video = tmp_path / "grey.mp4"
+    with imageio.get_writer(video, fps=10, macro_block_size=1) as w:
+        for k in range(60):  # six seconds, getting brighter
+            w.append_data(np.full((48, 64, 3), 4 * k, dtype=np.uint8))
+    out = tmp_path / "sheet.png"
+    times = frame_sheet(video, out, count=6, columns=3, fps=10)
+    assert len(times) == 6 and times == sorted(times)
+    assert times[0] < 1.0 and times[-1] == pytest.approx(5.9)
+    sheet = imageio.imread(out)
+    assert sheet.shape[1] > sheet.shape[0] > 100  # three columns, two rows
+    with pytest.raises(MhandlingError, match="cannot read"):
+        frame_sheet(tmp_path / "missing.mp4", out)

@@ -164,3 +164,40 @@ class VideoRecorder:
 def expected_frames(duration: float, fps: float) -> int:
     """Frames that a run of ``duration`` simulated seconds gives at ``fps``."""
     return int(duration * fps + _EPS) + 1
+
+
+def frame_sheet(
+    video: str | Path, out: str | Path, *, count: int = 6, columns: int = 3, fps: float = FPS
+) -> list[float]:
+    """Write ``count`` frames of ``video``, evenly spread over the run, as one PNG picture of
+    ``columns`` columns with the simulated time of each frame; return those times [s].
+
+    Raises:
+        RenderError: The video cannot be read or has no frames.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    try:
+        with imageio.get_reader(str(video)) as reader:
+            frames = [f for f in reader]  # type: ignore[attr-defined]  # length unknown
+    except (OSError, ValueError) as exc:
+        raise RenderError(f"{video}: cannot read the video ({exc})") from None
+    if not frames:
+        raise RenderError(f"{video}: the video has no frames")
+    picks = np.linspace(len(frames) // (2 * count), len(frames) - 1, count).astype(int)
+    rows = -(-count // columns)
+    h, w = frames[0].shape[:2]
+    fig, axes = plt.subplots(rows, columns, figsize=(4 * columns, 4 * rows * h / w))
+    times = [float(k / fps) for k in picks]
+    for ax, k, t in zip(np.ravel(axes), picks, times, strict=False):
+        ax.imshow(frames[k])
+        ax.set_title(f"t = {t:.0f} s", fontsize=10, loc="left")
+    for ax in np.ravel(axes):
+        ax.axis("off")
+    fig.tight_layout(pad=0.3)
+    fig.savefig(str(out), dpi=100)
+    plt.close(fig)
+    return times
