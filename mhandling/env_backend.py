@@ -152,6 +152,10 @@ class KinematicBackend:
     def advance(self, until: float) -> tuple[float, list[Ended]]:
         ex = self.executor
         index = {name: i for i, name in enumerate(self.env.tables.en.objects)}
+        # an end-effector busy outside the arcs (a releasing arm drawing back, a robot giving
+        # way) frees at the end of its action: the clock stops there, for the masks change
+        frees = [ex.busy_until(e) for e in ex.busy()]
+        until = min([until, *(f for f in frees if f > ex.t)])
         done = ex.run_until_step_done(until)  # nothing running: the clock goes to ``until``
         return ex.t, [(index[d.object], float(d.step.end), d.ok, d.failure) for d in done]
 

@@ -26,7 +26,7 @@ def run(env: gym.Env, steps: int, seed: int = 0) -> list[tuple]:
 
 def test_started_arcs_run_in_mujoco_with_their_executed_durations() -> None:
     env = HandlingEnv("dual_arm_table", mode="kinematic")
-    run(env, 12)
+    run(env, 30)
     core = env.core
     done = [ex for ex in core.history if ex.end <= core.t]
     assert len(done) >= 3
@@ -97,7 +97,7 @@ def test_physics_mode_runs_the_arcs_in_dynamics() -> None:
 
     # the expert's first arcs (object1 taken by KL, carried to the exchange, set on M1's tray)
     env = HandlingEnv("two_arms_two_mobiles", mode="physics")
-    run(env, 12)
+    run(env, 30)
     ex = env.backend.executor
     assert isinstance(ex.world, PhysicsWorld)
     core = env.core
@@ -108,3 +108,21 @@ def test_physics_mode_runs_the_arcs_in_dynamics() -> None:
         if not core.moving[i]:
             assert ex.state[name] == env.tables.state_of[core.state[i]]
     assert ex.report().collisions == ()
+
+
+# SimpleFactory-v0 and AssemblyChain-v0 do not finish yet: an arm holding an object for a
+# displacement holds it at the workspace's centre (see the README)
+@pytest.mark.parametrize(
+    "env_id",
+    ["DualArmTable-v0", "TwoArmsOneMobile-v0", "TwoArmsTwoMobiles-v0", "Assembly-v0"],
+)
+def test_the_expert_finishes_in_kinematic_mode(env_id: str) -> None:
+    env = gym.make(f"mhandling/{env_id}", mode="kinematic")
+    steps = run(env, 2000)
+    *_, term, trunc, _ = steps[-1]
+    assert term and not trunc
+    ex = env.unwrapped.backend.executor
+    report = ex.report()
+    assert report.undelivered == () and report.collisions == ()
+    # the expert plans with the kinematic check; executed durations are the motions'
+    assert env.unwrapped.core.t > env.unwrapped.core.bound.duration.max()
