@@ -138,8 +138,6 @@ SAME_Q = 1e-4
 NUDGE = 0.01
 #: handling time [s] of a grasp or ungrasp whose arc has no duration
 DEFAULT_HANDLING = 1.0
-#: how far [m] an arm draws its gripper back along its approach after releasing an object
-RETREAT = 0.08
 #: a move whose goal is taken by a robot or an object that will move away waits, trying again
 #: every WAIT_STEP [s] ...
 WAIT_STEP = 0.5
@@ -993,57 +991,19 @@ class Executor:
             self.pending = _Failure(a.object, self.steps[a.object][k], text, rule)
 
     def _add_retreat(self, task: _Task) -> None:
-        """After its handling time, the releasing arm draws its gripper back: along the
-        conversion's retreat when it has one (backed off along the approach, then lifted, see
-        :attr:`~mhandling.sim.cartesian.StepConversion.retreat`), else by :data:`RETREAT`
-        along its approach axis (the holding frame's z), orientation kept, so that the object
-        can be carried away without touching the fingers. The task
-        ends when the retreat does; no retreat is made when the inverse kinematics or the
-        collision check refuses it."""
-        from mhandling.sim import names
-        from mhandling.sim.ik import solve_ik
-
-        ee, obj = task.action.ee, task.action.object
-        model, data = self.scene.model, self.world.data
-        joints = tuple(names.arm_joints(ee))
+        """After its handling time, the releasing arm draws its gripper back along the
+        conversion's retreat (backed off along the approach, then lifted, checked when
+        converted: :attr:`~mhandling.sim.cartesian.StepConversion.retreat`), so that the
+        object can be carried away without touching the fingers. The task ends when the
+        retreat does; a conversion without one gives none."""
+        ee = task.action.ee
+        planned = [r for r in self._conv(task.action.object, task.step_index).retreat if r.ee == ee]
+        if not planned or any(r.joints != planned[0].joints for r in planned):
+            return
+        joints = tuple(planned[0].joints)
         qadr = self._qadr(joints)
-        planned = [r for r in self._conv(obj, task.step_index).retreat if r.ee == ee]
-        if planned and all(r.joints == joints for r in planned):
-            # the conversion's retreat: backed off, then lifted (checked when converted)
-            q_now = self.world.joint_positions(qadr)
-            path_q = np.vstack([q_now, *[np.asarray(r.q) for r in planned]])
-            traj = time_parameterize(JointPath(joints, path_q))
-            task.traj, task.qadr, task.delay = traj, qadr, task.duration
-            task.duration += traj.duration
-            return
-        site = model.site(names.tcp_site(ee)).id
-        pos = data.site_xpos[site].copy()
-        mat = data.site_xmat[site].reshape(3, 3)
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, mat.ravel())
-        target = pos - RETREAT * mat[:, 2]
-        q0 = self.world.joint_positions(qadr)
-        try:
-            res = solve_ik(
-                model,
-                data,
-                names.tcp_site(ee),
-                joints,
-                target,
-                quat,
-                q0=q0,
-                restarts=0,
-                seed=self.seed,
-            )
-            if not res.success:
-                return
-            q1 = np.array([res.q[i] for i in qadr])
-            path = plan_arm(
-                self.scene, data, ee, q1, q_start=q0, ignore_objects=(obj,), seed=self.seed
-            )
-        except MotionError:
-            return
-        traj = time_parameterize(JointPath(joints, path.waypoints))
+        path_q = np.vstack([self.world.joint_positions(qadr), *[np.asarray(r.q) for r in planned]])
+        traj = time_parameterize(JointPath(joints, path_q))
         task.traj, task.qadr, task.delay = traj, qadr, task.duration
         task.duration += traj.duration
 
@@ -1297,7 +1257,7 @@ class Executor:
                 return
             step = steps[k]
             if not step.is_transition:  # a displacement of its own
-                self._complete(a.object, k, task.end)
+                self._complete(a.object, k, task.end, task.direct)
             elif k > 0:  # the approach with the object: the displacement before it is done
                 before = steps[k - 1]
                 if not before.is_transition and before.target.workspace == a.workspace:
@@ -1326,21 +1286,15 @@ class Executor:
             self.world.attach(a.object, taker, pose or self.world.object_pose(a.object))
         start = min(self.transfer_times[key])
         self.executed.setdefault(a.object, []).append(replace(step, start=start, end=end))
-        self._complete(a.object, k, end)
+        self._complete(a.object, k, end, task.direct)
 
-    def _complete(self, obj: str, k: int, end: float) -> None:
+    def _complete(self, obj: str, k: int, end: float, direct: bool) -> None:
+        """Step ``k`` of ``obj`` has ended at ``end`` [s]; a single step is reported."""
         step = self.steps[obj][k]
         self.state[obj] = step.target
         self.progress_k[obj] = max(self.progress_k.get(obj, 0), k + 1)
-        if any(
-            s for s in self.streams for c in s for q in c if q.action.object == obj and q.k == k
-        ):
-            return  # a single step whose other commands are still to come (cannot happen)
-        if self._direct_step(obj, k):
+        if direct:
             self.finished.append(StepDone(obj, replace(step, end=end), True))
-
-    def _direct_step(self, obj: str, k: int) -> bool:
-        return self.plan is None or obj not in {o.name for o in self.plan.planned}
 
     # ---- replanning
 
