@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import random
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 
 from mhandling.domain import Arc, Domain, EndEffector, ObjectSpec, State, Workspace
@@ -43,6 +44,24 @@ class _Reach:
     ee: EndEffector
     workspaces: tuple[int, ...]
     speed: float  # [m/s]; 0 for a non-movable end-effector
+
+
+def handover_pairs(
+    reaches: Iterable[tuple[EndEffector, Sequence[int]]], n_ws: int, grasps: Sequence[str]
+) -> Iterator[tuple[int, EndEffector, str, EndEffector, str]]:
+    """The grasp transitions of a line, in a fixed order: ``(w, giver, grasp, taker, grasp)``
+    for every workspace index ``w`` and every two different end-effectors that reach it, at
+    least one of them movable, and every pair of grasps."""
+    reaches = list(reaches)
+    for w in range(n_ws):
+        here = [ee for ee, reach in reaches if w in reach]
+        for ei in here:
+            for ej in here:
+                if ei is ej or not (ei.movable or ej.movable):
+                    continue
+                for ga in grasps:
+                    for gb in grasps:
+                        yield w, ei, ga, ej, gb
 
 
 def line_factory(
@@ -141,19 +160,11 @@ def line_factory(
                 if r.ee.kind != "conveyor":
                     arcs.append(Arc(state(r.ee.name, g, b), state(r.ee.name, g, a), d))
     handover: dict[tuple[str, str, str, str], float] = {}
-    for w in range(n_ws):  # grasp transitions in each shared workspace
-        here = [r.ee for r in reaches if w in r.workspaces]
-        for ei in here:
-            for ej in here:
-                if ei is ej or not (ei.movable or ej.movable):
-                    continue
-                for ga in grasps:
-                    for gb in grasps:
-                        key = (ei.name, ga, ej.name, gb)
-                        if key not in handover:
-                            handover[key] = round(rng.uniform(*HANDOVER), 3)
-                        src, tgt = state(ei.name, ga, w), state(ej.name, gb, w)
-                        arcs.append(Arc(src, tgt, handover[key]))
+    for w, ei, ga, ej, gb in handover_pairs(((r.ee, r.workspaces) for r in reaches), n_ws, grasps):
+        key = (ei.name, ga, ej.name, gb)
+        if key not in handover:
+            handover[key] = round(rng.uniform(*HANDOVER), 3)
+        arcs.append(Arc(state(ei.name, ga, w), state(ej.name, gb, w), handover[key]))
     brng = random.Random(f"mhandling.line_factory/{seed}/conveyors")
     for belt in belts:  # hand-overs between a pallet and whoever meets it at a stop
         for w in belt.workspaces:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import itertools
 
 from mhandling.domain import Arc, Domain, EndEffector, ObjectSpec, State, Workspace
+from mhandling.generate import handover_pairs
 
 
 def line_universe(n_arms: int, n_mobiles: int, n_objects: int, grasps_per_ee: int = 2) -> Domain:
@@ -42,17 +43,8 @@ def line_universe(n_arms: int, n_mobiles: int, n_objects: int, grasps_per_ee: in
             for a, b in itertools.pairwise(reach):
                 arcs.append(Arc(State(ee.name, g, f"w{a}"), State(ee.name, g, f"w{b}"), 0.0))
                 arcs.append(Arc(State(ee.name, g, f"w{b}"), State(ee.name, g, f"w{a}"), 0.0))
-    for w in every:
-        here = [ee for ee, reach in reaches if w in reach]
-        for ei in here:
-            for ej in here:
-                if ei is ej or not (ei.movable or ej.movable):
-                    continue
-                for ga in grasps:
-                    for gb in grasps:
-                        arcs.append(
-                            Arc(State(ei.name, ga, f"w{w}"), State(ej.name, gb, f"w{w}"), 0.0)
-                        )
+    for w, ei, ga, ej, gb in handover_pairs(reaches, n_ws, grasps):
+        arcs.append(Arc(State(ei.name, ga, f"w{w}"), State(ej.name, gb, f"w{w}"), 0.0))
     shared = tuple(arcs)
     start = State("table_in", grasps[0], "w0")
     objects = tuple(
