@@ -321,18 +321,21 @@ def bench_sim(
     return rows
 
 
-def sim_table(rows: list[SimBench]) -> Table:
-    """Build and simulation figures per scene, as a rich table (fits 80 columns)."""
+def _scene_table(title: str, caption: str) -> Table:
+    """A figures table with its first column, the scene."""
     table = Table(
-        title="MuJoCo scenes: build and simulation",
-        box=box.SIMPLE_HEAD,
-        pad_edge=False,
-        collapse_padding=True,
-        caption=(
-            f"medians; target: a factory of 2 arms and 2 mobiles steps in < {TARGET_STEP_US:.0f} µs"
-        ),
+        title=title, box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True, caption=caption
     )
     table.add_column("scene", overflow="fold", min_width=18)
+    return table
+
+
+def sim_table(rows: list[SimBench]) -> Table:
+    """Build and simulation figures per scene, as a rich table (fits 80 columns)."""
+    table = _scene_table(
+        "MuJoCo scenes: build and simulation",
+        f"medians; target: a factory of 2 arms and 2 mobiles steps in < {TARGET_STEP_US:.0f} µs",
+    )
     for title in (
         "bodies",
         "geoms",
@@ -361,17 +364,11 @@ def sim_table(rows: list[SimBench]) -> Table:
 
 def check_table(rows: list[SimBench]) -> Table:
     """Arm check figures of the scenes with an arm; above :data:`TARGET_CHECK_US` in red."""
-    table = Table(
-        title="arm collision check (random configurations within the limits)",
-        box=box.SIMPLE_HEAD,
-        pad_edge=False,
-        collapse_padding=True,
-        caption=(
-            "medians; check: ArmCollisionChecker; full: mj_kinematics + mj_collision on the whole "
-            f"model; target: check < {TARGET_CHECK_US:.0f} µs"
-        ),
+    table = _scene_table(
+        "arm collision check (random configurations within the limits)",
+        "medians; check: ArmCollisionChecker; full: mj_kinematics + mj_collision on the whole "
+        f"model; target: check < {TARGET_CHECK_US:.0f} µs",
     )
-    table.add_column("scene", overflow="fold", min_width=18)
     table.add_column("first joint", no_wrap=True)
     for title in ("check\n\\[µs]", "full\n\\[µs]", "colliding", "same\ncounts"):
         table.add_column(title, justify="right", no_wrap=True)
