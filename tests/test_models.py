@@ -693,6 +693,30 @@ def test_assembly_peg_fits_socket_only_upright() -> None:
     assert peg_socket_penetration(lying) > 0.005
 
 
+def peg_tilt_after(tilt_deg: float, seconds: float = 2.0) -> float:
+    """The upright peg's tilt [deg] after ``seconds`` on a floor, let go at rest on the edge of
+    its foot with its top turned ``tilt_deg`` towards its leg (+x)."""
+    spec = mujoco.MjSpec()
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.0, 1.0, 0.1])
+    part = mujoco.MjSpec.from_file(str(MODELS / "objects" / "assembly_peg.xml"))
+    spec.worldbody.add_frame().attach_body(part.body("assembly_peg"), "peg/", "")
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    theta = np.radians(tilt_deg)
+    data.qpos[:3] = [0.0, 0.0, 0.015 * np.sin(theta)]  # the foot's +x edge on the floor
+    data.qpos[3:7] = [np.cos(theta / 2), 0.0, np.sin(theta / 2), 0.0]  # about +y
+    mujoco.mj_step(model, data, nstep=round(seconds / model.opt.timestep))
+    z_axis = data.xmat[model.body("peg/assembly_peg").id].reshape(3, 3)[:, 2]
+    return float(np.degrees(np.arccos(np.clip(z_axis[2], -1.0, 1.0))))
+
+
+def test_assembly_peg_stands_upright_on_its_foot() -> None:
+    # its centre of mass lies over the stem's foot, 8 degrees of tilt from the foot's edge
+    assert peg_tilt_after(0.0) < 0.5
+    assert peg_tilt_after(6.0) < 0.5  # rights itself
+    assert peg_tilt_after(10.0) > 30.0  # tips over onto its leg
+
+
 # --------------------------------------------------------------------------------------------
 # Rendering (headless EGL, set in conftest.py).
 
