@@ -349,7 +349,7 @@ def _physics_run(name: str) -> dict[str, Any]:
     return run_scenario(load_scenario(bundled_scenarios()[name]), mode="physics")
 
 
-@pytest.mark.parametrize("name", ["two_arms_two_mobiles", "two_arms_one_mobile"])
+@pytest.mark.parametrize("name", ["two_arms_two_mobiles", "two_arms_one_mobile", "assembly"])
 def test_the_physics_mode_delivers_every_object(name: str) -> None:
     report = _physics_run(name)
     assert report["mode"] == "physics"
