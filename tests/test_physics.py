@@ -349,12 +349,22 @@ def _physics_run(name: str) -> dict[str, Any]:
     return run_scenario(load_scenario(bundled_scenarios()[name]), mode="physics")
 
 
-@pytest.mark.parametrize("name", ["two_arms_two_mobiles", "two_arms_one_mobile", "assembly"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "two_arms_two_mobiles",
+        "two_arms_one_mobile",
+        "assembly",  # 5 s
+        "simple_factory",  # 6 s
+        pytest.param("assembly_chain", marks=pytest.mark.slow),  # 40 s
+    ],
+)
 def test_the_physics_mode_delivers_every_object(name: str) -> None:
     report = _physics_run(name)
+    scenario = load_scenario(bundled_scenarios()[name])
     assert report["mode"] == "physics"
     assert report["skipped"] == [] and report["undelivered"] == []
-    assert report["delivered"] == [o.name for o in load_scenario(bundled_scenarios()[name]).objects]
+    assert report["delivered"] == [o.name for o in scenario.objects]
     assert report["collisions"] == []
     for obj, r in report["objects"].items():
         assert r["delivered"], obj
@@ -362,7 +372,10 @@ def test_the_physics_mode_delivers_every_object(name: str) -> None:
         assert r["orientation_error"] <= execute.ROT_TOLERANCE, obj
     figures = report["physics"]
     assert 0.0 < figures["tracking_arm"] < ARM_BOUND
-    assert 0.0 < figures["tracking_base"] < BASE_BOUND
+    if any(ee.kind == "mobile" for ee in scenario.end_effectors):
+        assert 0.0 < figures["tracking_base"] < BASE_BOUND
+    else:
+        assert figures["tracking_base"] == 0.0
     assert figures["tracking_yaw"] < YAW_BOUND
     assert figures["release_jump"] < RELEASE_SNAP  # every release set down where it belongs
     assert 0.0 < figures["settling"] < SETTLE_TIME
