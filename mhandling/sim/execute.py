@@ -20,7 +20,8 @@ actuators.
   pallet) goes straight; the path is timed with
   :func:`~mhandling.sim.motion.time_parameterize`. Motions are planned against the scene as
   it stands when the move starts (robots moving at the same time are not anticipated; the
-  collision check below tells).
+  collision check below tells), except that a mobile robot's drive that would meet another
+  mobile robot on its running drive (both sampled every control step) waits for it.
 * A grasp or an ungrasp takes the duration of its arc (the handling time). At its end the
   object changes holder. An arm that let go then runs the conversion's retreat (backed off
   along its approach, then lifted; straight joint paths), part of its release. Within one
@@ -1062,6 +1063,8 @@ class Executor:
         else:
             path = JointPath(joints, np.vstack([q0, q1]))
         traj = time_parameterize(path)
+        if set(joints) == set(_base(a.ee)):
+            self._check_crossing(a.ee, traj, qadr)
         return _Task(a, k, t, traj.duration, traj, qadr)
 
     # ---- mobile robots
@@ -1123,6 +1126,42 @@ class Executor:
                     f"the goal pose ({goal[0]:.2f} m, {goal[1]:.2f} m) is where {e} is heading",
                     (e,),
                 )
+
+    def _check_crossing(self, ee: str, traj: Trajectory, qadr: tuple[int, ...]) -> None:
+        """Refuse a drive of mobile robot ``ee`` starting now along ``traj`` (joints at
+        ``qadr``) that would meet another mobile robot on its running drive: both are sampled
+        every control step while both drive, their bodies checked for contacts deeper than
+        :data:`PENETRATION` (the run's own check). Its path was planned against where that
+        robot stands halfway (:meth:`base_view`), not against its motion.
+
+        Raises:
+            MotionError: "the goal pose ..." naming that robot (so the move waits for it).
+        """
+        model = self.scene.model
+        view: mujoco.MjData | None = None
+        for e, task in self.running.items():
+            info = self.scene.end_effectors[e]
+            if e == ee or info.kind != "mobile" or task.traj is None:
+                continue
+            if view is None:
+                view = mujoco.MjData(model)
+                view.qpos[:] = self.world.data.qpos
+            mine, theirs = list(qadr), list(task.qadr)
+            for s in np.arange(0.0, min(traj.duration, task.end - self.t) + 1e-9, self.dt):
+                view.qpos[mine] = traj.sample(float(s))
+                view.qpos[theirs] = task.traj.sample(float(self.t + s - task.start - task.delay))
+                mujoco.mj_kinematics(model, view)
+                mujoco.mj_collision(model, view)
+                for i in range(view.ncon):
+                    c = view.contact[i]
+                    pair = {geom_entity(model, c.geom1), geom_entity(model, c.geom2)}
+                    if c.dist < -PENETRATION and pair == {ee, e}:
+                        raise MotionError(
+                            ee,
+                            f"the goal pose is reached only across {e}'s drive "
+                            f"(they would meet in {s:.2f} s)",
+                            (e,),
+                        )
 
     def idle(self, ee: str) -> bool:
         """Whether mobile robot ``ee`` has no running and no queued action."""
