@@ -20,6 +20,7 @@ from mhandling.resources import bundled_scenarios
 from mhandling.scenario import Scenario, load_scenario, scenario_from_dict
 from mhandling.sim import names
 from mhandling.sim.cartesian import (
+    CARRY_CLEARANCE,
     RETREAT,
     RETREAT_LIFTS,
     Approach,
@@ -312,15 +313,91 @@ def test_displacements_of_a_mobile_robot_and_a_pallet_go_under_the_target() -> N
     assert data.site("conveyor/pallet").xpos[:2] == pytest.approx(belt5[:2], abs=1e-6)
 
 
-def test_an_arm_displacement_holds_the_object_at_the_target_workspace() -> None:
+def test_an_arm_carries_an_object_above_where_it_would_be_set_down() -> None:
+    # at the end of its displacement the object is the transfer's rest pose on the mobile
+    # robot's tray, raised by the clearance, and the gripper holds it there
     scene = _scene("two_arms_two_mobiles")
-    step = Step(State("KL", "top", "left_table"), State("KL", "top", "left_exchange"), 0, 1)
-    conv = convert_step(scene, "object2", step)
+    carry = convert_step(
+        scene,
+        "object2",
+        Step(State("KL", "top", "left_table"), State("KL", "top", "left_exchange"), 0, 1),
+    )
+    put = convert_step(
+        scene,
+        "object2",
+        Step(State("KL", "top", "left_exchange"), State("M1", "bottom", "left_exchange"), 0, 1),
+    )
+    assert carry.ok and put.ok, (carry.reason, put.reason)
+    assert carry.object_pose is not None and put.object_pose is not None
+    lifted = put.object_pose.pos + np.array([0.0, 0.0, CARRY_CLEARANCE])
+    assert carry.object_pose.pos == pytest.approx(lifted, abs=1e-9)
+    assert carry.object_pose.angle_to(put.object_pose) < 1e-9
+    data = _apply(scene, carry)
+    tcp, grasp = data.site("KL/gripper/tcp").xpos, data.site("object2/grasp_centre").xpos
+    assert np.linalg.norm(tcp - grasp) < 2e-3
+
+
+def test_a_carried_object_is_clear_of_the_holder_under_it() -> None:
+    # simple_factory: arm1 holds the cylinder in ws2 and the mobile robot drives in under it;
+    # assembly_chain: arm1 holds cylinder1 in belt1, above the belt and the pallet (at home
+    # under belt1). Held at the workspace's centre they touched the tray (0.1 mm) and cut into
+    # the belt (11 mm).
+    cases = [
+        ("simple_factory", "cylinder", ("arm1", "top", "ws1", "ws2"), ("mobile", "ws3")),
+        ("assembly_chain", "cylinder1", ("arm1", "top", "input", "belt1"), None),
+    ]
+    for name, obj, (arm, grasp, src, dst), holder in cases:
+        scene = _scene(name)
+        conv = convert_step(scene, obj, Step(State(arm, grasp, src), State(arm, grasp, dst), 0, 1))
+        assert conv.ok, conv.reason
+        data = _apply(scene, conv)
+        if holder is not None:  # drive the mobile robot in under the workspace
+            ee, start = holder
+            under = convert_step(
+                scene, obj, Step(State(ee, "bottom", start), State(ee, "bottom", dst), 0, 1)
+            )
+            assert under.ok, under.reason
+            for joint, q in under.config(ee).as_dict().items():
+                data.qpos[scene.model.joint(joint).qposadr[0]] = q
+            mujoco.mj_forward(scene.model, data)
+        model = scene.model
+        body = model.body(scene.objects[obj].body).id
+        touching = []
+        for i in range(data.ncon):
+            c = data.contact[i]
+            b1, b2 = (int(model.geom_bodyid[g]) for g in (c.geom1, c.geom2))
+            if body in (b1, b2) and c.dist <= 0:
+                other = model.body(b2 if b1 == body else b1).name
+                if not other.startswith(f"{arm}/"):
+                    touching.append(other)
+        assert touching == [], (name, touching)
+
+
+def test_a_carried_object_waits_above_its_goal_or_in_the_air_at_the_centre() -> None:
+    # in its goal's workspace: the goal pose raised by the clearance (the peg above the socket
+    # it goes into, turned as it will stand); in a hand-over workspace no passive holder
+    # reaches: the grasp point at the centre
+    scene = _scene("assembly")
+    conv = convert_step(
+        scene,
+        "peg",
+        Step(State("KR", "top", "right_exchange"), State("KR", "top", "right_table"), 0, 1),
+    )
     assert conv.ok, conv.reason
-    data = _apply(scene, conv)
-    centre = scene.scenario.workspace("left_exchange").box.centre
-    assert np.linalg.norm(data.site("KL/gripper/tcp").xpos - centre) < 2e-3
-    assert np.linalg.norm(data.site("object2/grasp_centre").xpos - centre) < 1e-6
+    assert conv.object_pose is not None
+    goal = goal_pose(scene, "peg")
+    assert conv.object_pose.pos == pytest.approx(goal.pos + np.array([0.0, 0.0, CARRY_CLEARANCE]))
+    assert conv.object_pose.angle_to(goal) < 1e-9
+
+    chain = _scene("assembly_chain")
+    conv = convert_step(
+        chain, "box3", Step(State("arm1", "top", "input"), State("arm1", "top", "hand12"), 0, 1)
+    )
+    assert conv.ok, conv.reason
+    assert conv.object_pose is not None
+    point = chain.scenario.object_types["box"].approaches["top"].point
+    centre = np.asarray(chain.scenario.workspace("hand12").box.centre)
+    assert np.linalg.norm(conv.object_pose.apply(point) - centre) < 1e-9
 
 
 def test_failures_are_results_that_name_the_end_effector_and_the_cause() -> None:
@@ -374,9 +451,12 @@ def test_a_mobile_manipulator_moves_its_base_and_arm() -> None:
     m1 = conv.config("M1")
     assert m1.joints == scene.end_effectors["M1"].joints  # base and arm
     assert len(m1.joints) == 10
+    # carried above slot 0 of the workspace, where M2's tray may take it
     centre = scene.scenario.workspace("right_exchange").box.centre
     out = _apply(scene, conv)
-    assert np.linalg.norm(out.site("M1/gripper/tcp").xpos - centre) < 2e-3
+    grasp = out.site("object1/grasp_centre").xpos
+    assert grasp[:2] == pytest.approx(centre[:2], abs=1e-9)
+    assert np.linalg.norm(out.site("M1/gripper/tcp").xpos - grasp) < 2e-3
 
 
 # --------------------------------------------------------------------------- bundled plans

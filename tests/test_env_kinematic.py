@@ -110,11 +110,18 @@ def test_physics_mode_runs_the_arcs_in_dynamics() -> None:
     assert ex.report().collisions == ()
 
 
-# SimpleFactory-v0 and AssemblyChain-v0 do not finish yet: an arm holding an object for a
-# displacement holds it at the workspace's centre (see the README)
+# every bundled scenario's environment; the five-arm chain's episode (153 decisions, 189 s
+# simulated) takes 20 to 30 s of wall time here, the others 2 to 6 s
 @pytest.mark.parametrize(
     "env_id",
-    ["DualArmTable-v0", "TwoArmsOneMobile-v0", "TwoArmsTwoMobiles-v0", "Assembly-v0"],
+    [
+        "DualArmTable-v0",
+        "TwoArmsOneMobile-v0",
+        "TwoArmsTwoMobiles-v0",
+        "Assembly-v0",
+        "SimpleFactory-v0",
+        pytest.param("AssemblyChain-v0", marks=pytest.mark.slow),
+    ],
 )
 def test_the_expert_finishes_in_kinematic_mode(env_id: str) -> None:
     env = gym.make(f"mhandling/{env_id}", mode="kinematic")

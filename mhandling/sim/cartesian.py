@@ -21,6 +21,19 @@ Object poses (:func:`object_pose`)
     * Held by an active end-effector (an arm): in the air, with its ``grasp_centre`` site at
       the workspace centre (where :mod:`mhandling.sim.reachability` checks the arm), turned by
       ``orientations`` for that grasp if the type lists it, else upright.
+    * Carried by an arm to the end of a displacement (:func:`_carried_pose`): above the spot
+      where it would be set down in that workspace, not at the centre, which may lie inside a
+      conveyor's belt or just above a table where a mobile robot's tray comes in under the
+      object. In its goal's workspace, when a passive holder takes it at the goal: its goal
+      pose raised by :data:`CARRY_CLEARANCE`. Elsewhere: turned as held in the air, at its
+      rest pose in slot 0 on the highest surface there of the passive holders that reach the
+      workspace and hold its type, raised by :data:`CARRY_CLEARANCE` (a tray or pallet keeps
+      its height wherever it drives, so it may come in under the object). Where no passive holder
+      reaches, the object is handed over in the air and stays at the centre. The transfer
+      that follows lowers it straight onto its holder. Transitions keep the poses above, and
+      in a merged plan a displacement that leads into a transfer takes the transfer's
+      conversion, so plan-mode runs use this pose only where an environment runs the
+      displacement as an arc of its own (the bundled scenarios' plans did not change).
 
     In a plan, the object of a step that leaves its initial state, or arrives at its goal
     state, is where the scenario puts it there (its given position or its slot); elsewhere it
@@ -66,7 +79,8 @@ GraphToCartesian (:func:`convert_step`)
       :func:`~mhandling.sim.ik.solve_ik` at its grasp pose: an arm's seven joints, a mobile
       manipulator's base and arm. In a hand-over between two arms the giver is solved first
       and the taker kept clear of it, then, if that fails, the other way round.
-    * A displacement to ``w``: an arm's configuration holding the object at ``w``; a mobile
+    * A displacement to ``w``: an arm's configuration holding the object above its spot in
+      ``w`` (the carried pose above); a mobile
       robot's base pose under ``w`` (``x``, ``y`` so that its tray is under the centre, yaw
       kept), checked free of collision; a conveyor's pallet position along the belt, within
       the pallet's travel.
@@ -163,6 +177,9 @@ BASE_PENETRATION = 1e-3
 REST_GAP = 1e-4
 #: height [m] above its resting pose from which an arm lets go of an object it puts down
 PLACE_LIFT = 5e-3
+#: how high [m] an arm holds an object at the end of a displacement above where it would be
+#: set down: clear of a tray or pallet coming in under it, a short descent for the transfer
+CARRY_CLEARANCE = 0.05
 #: how far [m] an arm's tcp backs off along its approach after letting go of an object
 RETREAT = 0.08
 #: how far [m] it then lifts the gripper, clear of the object when its holder drives off:
@@ -605,12 +622,19 @@ def _known_pose(ctx: _Context, obj: str, which: str) -> Pose:
     return _object_pose(ctx, obj, state, slot, xy)
 
 
-def _pose_in_plan(ctx: _Context, obj: str, state: State) -> tuple[Pose, bool]:
+def _pose_in_plan(
+    ctx: _Context, obj: str, state: State, *, carried: bool = False
+) -> tuple[Pose, bool]:
     """The object's pose in ``state`` within a plan (its initial or goal pose for those
     states, above its goal spot when an arm holds it in its goal's workspace, slot 0
     elsewhere) and whether it is fixed: only the initial pose is, since the
     scene puts the object there; elsewhere a hand places it and may turn it about the
-    vertical."""
+    vertical.
+
+    ``carried``: ``state`` is the target of a displacement. An arm then holds the object
+    :data:`CARRY_CLEARANCE` above the spot where it would be set down in that workspace
+    (:func:`_carried_pose`), not at the workspace's centre, which may lie in a holder's
+    surface or where a mobile robot's tray comes in under it."""
     entry = ctx.entries[obj]
     if state == _as_state(entry.initial):
         return _known_pose(ctx, obj, "initial"), True
@@ -618,12 +642,47 @@ def _pose_in_plan(ctx: _Context, obj: str, state: State) -> tuple[Pose, bool]:
     if state == goal:
         return _known_pose(ctx, obj, "goal"), False
     pose = _object_pose(ctx, obj, state, 0, None)
-    if state.workspace == goal.workspace and ctx.info(state.ee).active:
+    if not ctx.info(state.ee).active:
+        return pose, False
+    spot = _known_pose(ctx, obj, "goal") if state.workspace == goal.workspace else None
+    if carried:
+        lifted = _carried_pose(ctx, obj, state, pose, spot)
+        if lifted is not None:
+            return lifted, False
+    if spot is not None:
         # held in the workspace of its goal: above its goal spot, where it will be set down,
         # not at the workspace's centre where other objects may already stand
-        spot = _known_pose(ctx, obj, "goal")
         pose = Pose((spot.position[0], spot.position[1], pose.position[2]), pose.quaternion)
     return pose, False
+
+
+def _carried_pose(
+    ctx: _Context, obj: str, state: State, held: Pose, goal: Pose | None
+) -> Pose | None:
+    """Where an arm holds ``obj`` at the end of a displacement to ``state.workspace``, above
+    the spot where it would be set down there: in its goal's workspace, when a passive holder
+    is to hold it at the goal, its goal pose raised by :data:`CARRY_CLEARANCE`; elsewhere
+    turned as ``held`` (its pose in the air at the centre) above slot 0, resting (its lowest
+    point :data:`REST_GAP` above) on the highest surface there of the passive holders that
+    reach the workspace and hold its type, then raised by :data:`CARRY_CLEARANCE`. None when
+    no passive holder does (the object is handed over in the air, at the centre)."""
+    if goal is not None and not ctx.info(ctx.entries[obj].goal.ee).active:
+        x, y, z = goal.position
+        return Pose((x, y, z + CARRY_CLEARANCE), goal.quaternion)
+    x, y = slot_xy(ctx.scene, state.workspace)
+    otype = ctx.object_type(obj)
+    heights = [
+        _surface(ctx, ctx.info(e.name), state.workspace, x, y).position[2]
+        for e in ctx.sc.end_effectors
+        if not e.active
+        and e.grasps.get(otype)
+        and ctx.sc.reaches(e.name, state.workspace)
+        and e.name in ctx.scene.end_effectors
+    ]
+    if not heights:
+        return None
+    rest = max(heights) - _bottom(ctx.object_model(obj), held.quaternion) + REST_GAP
+    return Pose((float(x), float(y), float(rest + CARRY_CLEARANCE)), held.quaternion)
 
 
 # --------------------------------------------------------------------------- grasp poses
@@ -1190,7 +1249,7 @@ def _convert(
             placed = _place_holder(ctx, data, dst.ee, ws)
             if placed is not None:
                 configs.append(placed)
-        pose, fixed = _pose_in_plan(ctx, obj, dst)
+        pose, fixed = _pose_in_plan(ctx, obj, dst, carried=True)
         states = [dst]
     allowed = sorted(
         {names.prefix(obj)}
@@ -1354,7 +1413,7 @@ class KinematicChecker:
         if step.is_transition:
             passive = [s for s in step.key if not ctx.info(s.ee).active]
             resting = passive[-1] if passive else step.source
-        pose, _ = _pose_in_plan(ctx, obj, resting)
+        pose, _ = _pose_in_plan(ctx, obj, resting, carried=not step.is_transition)
         where = tuple(round(v, 3) for v in pose.position + pose.quaternion)
         return (step.source, step.target, ctx.object_type(obj), ctx.object_model(obj), where)
 
