@@ -313,25 +313,32 @@ def test_displacements_of_a_mobile_robot_and_a_pallet_go_under_the_target() -> N
     assert data.site("conveyor/pallet").xpos[:2] == pytest.approx(belt5[:2], abs=1e-6)
 
 
+def _carried(scene: Scene, obj: str, arm: str, grasp: str, src: str, dst: str) -> StepConversion:
+    """The conversion of ``arm`` carrying ``obj`` from ``src`` to ``dst``, checked ok."""
+    conv = convert_step(scene, obj, Step(State(arm, grasp, src), State(arm, grasp, dst), 0, 1))
+    assert conv.ok and conv.object_pose is not None, conv.reason
+    return conv
+
+
+def _assert_raised(pose: Pose | None, below: Pose | None) -> None:
+    """``pose`` is ``below`` raised by the carrying clearance, turned the same."""
+    assert pose is not None and below is not None
+    assert pose.pos == pytest.approx(below.pos + np.array([0.0, 0.0, CARRY_CLEARANCE]), abs=1e-9)
+    assert pose.angle_to(below) < 1e-9
+
+
 def test_an_arm_carries_an_object_above_where_it_would_be_set_down() -> None:
     # at the end of its displacement the object is the transfer's rest pose on the mobile
     # robot's tray, raised by the clearance, and the gripper holds it there
     scene = _scene("two_arms_two_mobiles")
-    carry = convert_step(
-        scene,
-        "object2",
-        Step(State("KL", "top", "left_table"), State("KL", "top", "left_exchange"), 0, 1),
-    )
+    carry = _carried(scene, "object2", "KL", "top", "left_table", "left_exchange")
     put = convert_step(
         scene,
         "object2",
         Step(State("KL", "top", "left_exchange"), State("M1", "bottom", "left_exchange"), 0, 1),
     )
-    assert carry.ok and put.ok, (carry.reason, put.reason)
-    assert carry.object_pose is not None and put.object_pose is not None
-    lifted = put.object_pose.pos + np.array([0.0, 0.0, CARRY_CLEARANCE])
-    assert carry.object_pose.pos == pytest.approx(lifted, abs=1e-9)
-    assert carry.object_pose.angle_to(put.object_pose) < 1e-9
+    assert put.ok, put.reason
+    _assert_raised(carry.object_pose, put.object_pose)
     data = _apply(scene, carry)
     tcp, grasp = data.site("KL/gripper/tcp").xpos, data.site("object2/grasp_centre").xpos
     assert np.linalg.norm(tcp - grasp) < 2e-3
@@ -348,9 +355,7 @@ def test_a_carried_object_is_clear_of_the_holder_under_it() -> None:
     ]
     for name, obj, (arm, grasp, src, dst), holder in cases:
         scene = _scene(name)
-        conv = convert_step(scene, obj, Step(State(arm, grasp, src), State(arm, grasp, dst), 0, 1))
-        assert conv.ok, conv.reason
-        data = _apply(scene, conv)
+        data = _apply(scene, _carried(scene, obj, arm, grasp, src, dst))
         if holder is not None:  # drive the mobile robot in under the workspace
             ee, start = holder
             under = convert_step(
@@ -378,26 +383,15 @@ def test_a_carried_object_waits_above_its_goal_or_in_the_air_at_the_centre() -> 
     # it goes into, turned as it will stand); in a hand-over workspace no passive holder
     # reaches: the grasp point at the centre
     scene = _scene("assembly")
-    conv = convert_step(
-        scene,
-        "peg",
-        Step(State("KR", "top", "right_exchange"), State("KR", "top", "right_table"), 0, 1),
-    )
-    assert conv.ok, conv.reason
-    assert conv.object_pose is not None
-    goal = goal_pose(scene, "peg")
-    assert conv.object_pose.pos == pytest.approx(goal.pos + np.array([0.0, 0.0, CARRY_CLEARANCE]))
-    assert conv.object_pose.angle_to(goal) < 1e-9
+    conv = _carried(scene, "peg", "KR", "top", "right_exchange", "right_table")
+    _assert_raised(conv.object_pose, goal_pose(scene, "peg"))
 
     chain = _scene("assembly_chain")
-    conv = convert_step(
-        chain, "box3", Step(State("arm1", "top", "input"), State("arm1", "top", "hand12"), 0, 1)
-    )
-    assert conv.ok, conv.reason
-    assert conv.object_pose is not None
+    pose = _carried(chain, "box3", "arm1", "top", "input", "hand12").object_pose
+    assert pose is not None
     point = chain.scenario.object_types["box"].approaches["top"].point
     centre = np.asarray(chain.scenario.workspace("hand12").box.centre)
-    assert np.linalg.norm(conv.object_pose.apply(point) - centre) < 1e-9
+    assert np.linalg.norm(pose.apply(point) - centre) < 1e-9
 
 
 def test_failures_are_results_that_name_the_end_effector_and_the_cause() -> None:
