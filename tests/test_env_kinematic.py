@@ -111,7 +111,7 @@ def test_physics_mode_runs_the_arcs_in_dynamics() -> None:
 
 
 # every bundled scenario's environment; the five-arm chain's episode (153 decisions, 189 s
-# simulated) takes 20 to 30 s of wall time here, the others 2 to 6 s
+# simulated) takes 20 s of wall time here (70 s with the machine shared), the others 2 to 8 s
 @pytest.mark.parametrize(
     "env_id",
     [
