@@ -31,7 +31,9 @@ end also ``makespan`` [s] (terminated episodes only) and ``timeline`` (per end-e
 
 **Modes** (:mod:`mhandling.env_backend`): ``abstract`` (durations of the arcs, no MuJoCo);
 ``kinematic`` (each started arc is one step of the MuJoCo executor; its end is the executed
-one, a failed motion leaves the object where it was and is named in ``info["failed"]``);
+one, a failed motion leaves the object where it was and is named in ``info["failed"]``; an
+arc that failed is masked, and refused, until another arc ends, for the scene is the same until
+then and a deterministic policy would try it again);
 ``physics`` (the same in MuJoCo's dynamics: :class:`~mhandling.sim.physics.PhysicsWorld`).
 
 **Rendering**: ``rgb_array`` draws the MuJoCo scene of the scenario offscreen with every object
@@ -217,6 +219,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self._o_ee = tb.n_states + 4 * n_obj
         self.episode = 0
         self._steps = 0
+        self._failed_arcs: set[int] = set()  #: arcs failed since the last arc ended (untimed)
         self._n_delivered = 0
         self._renderer: Any = None
         self.backend: Backend = make_backend(mode, self)
@@ -245,6 +248,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self.backend.reset(bound, int(self.np_random.integers(2**31)))
         self.episode += 1
         self._steps = 0
+        self._failed_arcs = set()
         self._n_delivered = int(self.core.delivered.sum())
         return self._observation(), self._info(False)
 
@@ -269,7 +273,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
                 if delivered:
                     self._n_delivered += delivered
                     reward += self.delivery_bonus * delivered
-        elif core.can_start(a) and not self._blocked(a):
+        elif core.can_start(a) and not self._blocked(a) and a not in self._failed_arcs:
             core.start(a, self.backend.start(a, core.t))
         else:
             invalid = True
@@ -306,6 +310,8 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
                 tb = self.tables
                 ids = list(busy)
                 arcs &= ~(np.isin(tb.act_src_ee, ids) | np.isin(tb.act_tgt_ee, ids))
+            if self._failed_arcs:
+                arcs[list(self._failed_arcs)] = False
         return np.append(arcs, self._wait_possible() or not arcs.any())
 
     def _wait_possible(self) -> bool:
@@ -329,10 +335,13 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             return None
         until = min(core.next_event(), self.time_limit)
         t, ended = self.backend.advance(until)
+        if any(ok for _, _, ok, _ in ended):
+            self._failed_arcs.clear()  # the scene changed: every arc may be tried again
         for i, end, ok, why in ended:
             if ok:
                 core.set_end(i, end)
             else:
+                self._failed_arcs.add(int(core.running[i]))
                 _, src, tgt = self.enumeration.arcs[core.running[i]]
                 failed.append(f"{self.enumeration.objects[i]}: {src} -> {tgt}: {why}")
                 core.abort(i)

@@ -633,6 +633,14 @@ class Executor:
             | {a.action.ee for s in self.streams for c in s for a in c}
         )
 
+    def _handled(self) -> set[str]:
+        """The objects with an action running, queued or dispatched."""
+        return (
+            {task.action.object for task in self.running.values()}
+            | {x.action.object for q in self.queues.values() for x in q}
+            | {x.action.object for s in self.streams for c in s for x in c}
+        )
+
     def _waiting(self) -> bool:
         return any(self.queues.values()) or any(self.streams) or self.pending is not None
 
@@ -936,7 +944,8 @@ class Executor:
     def _blocked(self, error: MotionError, a: Action) -> bool:
         """Whether ``error`` says that the goal of ``a`` is taken only by robots or objects
         that will move away: other mobile robots or arms, objects they hold, objects with
-        handling still to come."""
+        handling still to come (of a plan being executed; for single steps, only the objects
+        whose handling is running or queued: nothing else is sure to move)."""
         if not error.cause.startswith("the goal") or not error.contacts:
             return False
         ees, objs = self.scene.end_effectors, self.scene.objects
@@ -958,6 +967,8 @@ class Executor:
                 )
                 goal = self.domain.object(name).goal
                 if not carried and (name in self.failed or self.state[name] == goal):
+                    return False
+                if not carried and self.plan is None and name not in self._handled():
                     return False
             else:
                 return False

@@ -1,0 +1,115 @@
+"""Arcs whose motion fails in the simulated modes: they fail at once when nothing will clear
+the way, and the environment masks them until the scene changes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from mhandling.baselines.compare import Row, add_evaluation, read_table, write_tables
+from mhandling.baselines.errors import RunError
+from mhandling.baselines.evaluate import Evaluation
+from mhandling.gym_env import HandlingEnv
+from mhandling.plan import Step
+from mhandling.resources import bundled_scenarios
+from mhandling.scenario import load_scenario
+from mhandling.sim.execute import WAIT_LIMIT, Executor
+from mhandling.sim.scene import build_scene
+
+#: object3 stands behind object1 and object2 on the left table of the Fig. 8 factory: the left
+#: arm's side grasp of it hits them while they stand there
+BEHIND = ("object3", "table_left/bottom@left_table", "KL/side@left_table")
+
+
+def _action(env: HandlingEnv, obj: str, source: str, target: str) -> int:
+    en = env.enumeration
+    return next(
+        k
+        for k, (i, s, t) in enumerate(en.arcs)
+        if en.objects[i] == obj and str(s) == source and str(t) == target
+    )
+
+
+def test_a_single_step_blocked_by_objects_nobody_handles_fails_at_once() -> None:
+    scene = build_scene(load_scenario(bundled_scenarios()["two_arms_two_mobiles"]))
+    ex = Executor(scene, replan=False)
+    obj, source, target = BEHIND
+    arc = next(
+        a
+        for a in ex.domain.object(obj).arcs
+        if str(a.source) == source and str(a.target) == target
+    )
+    ex.start_step(obj, Step(arc.source, arc.target, 0.0, arc.duration))
+    done = ex.run_until_step_done()
+    assert [d.ok for d in done] == [False]
+    assert "object2" in done[0].failure or "object1" in done[0].failure
+    assert ex.t < 1.0 < WAIT_LIMIT  # no waiting for objects that no running arc moves
+
+
+def test_a_failed_arc_is_masked_and_refused_until_another_arc_ends() -> None:
+    env = HandlingEnv("two_arms_two_mobiles", mode="kinematic")
+    env.reset(seed=0)
+    env.step(env.wait_action)  # the objects are released at 1 s
+    k = _action(env, *BEHIND)
+    assert env.action_masks()[k]
+    env.step(k)
+    _, _, _, _, info = env.step(env.wait_action)
+    assert any(f.startswith("object3:") for f in info["failed"])
+    assert not env.action_masks()[k]
+    _, reward, _, _, info = env.step(k)
+    assert info["invalid"] and reward == -env.invalid_penalty
+    # the first object goes to the left arm: once that arc has ended, object3 may be tried again
+    first = _action(env, "object1", "table_left/bottom@left_table", "KL/top@left_table")
+    env.step(first)
+    while env.core.moving.any():
+        env.step(env.wait_action)
+    assert k not in env._failed_arcs
+
+
+def _evaluation(env: str, mode: str, makespan: float | None) -> Evaluation:
+    spread = None if makespan is None else 0.5
+    return Evaluation(
+        "p", env, mode, 2, 0, makespan, spread, makespan, makespan, 1.0 if makespan else 0.0,
+        0.0, 100.0, 10, (makespan, makespan),
+    )  # fmt: skip
+
+
+def test_an_evaluation_joins_a_committed_comparison(tmp_path: Path) -> None:
+    def expert(env: str, makespan: float) -> Row:
+        return Row(env, "expert", "abstract", _evaluation(env, "abstract", makespan), 1.0,
+                   None, None, "")  # fmt: skip
+
+    ppo = _evaluation("A-v0", "abstract", 21.0)
+    rows = [
+        expert("A-v0", 20.0),
+        Row("A-v0", "maskable_ppo", "abstract", ppo, 1.05, 1000, 12.0, "met (<= 1.10)"),
+        expert("B-v0", 30.0),
+    ]
+    write_tables(rows, tmp_path)
+    add_evaluation(tmp_path, "expert", _evaluation("A-v0", "kinematic", 40.0))
+    add_evaluation(tmp_path, "maskable_ppo", _evaluation("A-v0", "kinematic", 50.0))
+    table = read_table(tmp_path / "comparison.csv")
+    assert [(r["env"], r["policy"], r["mode"]) for r in table] == [
+        ("A-v0", "expert", "abstract"),
+        ("A-v0", "maskable_ppo", "abstract"),
+        ("A-v0", "expert", "kinematic"),
+        ("A-v0", "maskable_ppo", "kinematic"),
+        ("B-v0", "expert", "abstract"),
+    ]
+    assert table[3]["ratio_to_expert"] == "1.250"  # to the expert of the same mode
+    assert "| A-v0 | maskable_ppo | kinematic | 50.00 ± 0.50 | 1.250 |" in (
+        tmp_path / "comparison.md"
+    ).read_text()
+    assert (tmp_path / "evaluations" / "A-v0" / "maskable_ppo-kinematic.json").is_file()
+    # evaluated again: the row is replaced, its training kept
+    add_evaluation(tmp_path, "maskable_ppo", _evaluation("A-v0", "abstract", 22.0))
+    table = read_table(tmp_path / "comparison.csv")
+    assert len(table) == 5
+    assert (table[1]["makespan_mean"], table[1]["train_steps"]) == ("22.00", "1000")
+    assert table[1]["target"] == "met (<= 1.10)"
+
+
+def test_an_evaluation_needs_a_comparison(tmp_path: Path) -> None:
+    with pytest.raises(RunError, match=r"no comparison\.csv"):
+        add_evaluation(tmp_path, "expert", _evaluation("A-v0", "kinematic", 40.0))
