@@ -674,14 +674,27 @@ def evaluate(
     json_out: Annotated[
         Path | None, typer.Option("--json", help="Write the figures as JSON.")
     ] = None,
+    table: Annotated[
+        Path | None,
+        typer.Option(help="Add the result as a row of the comparison in this folder."),
+    ] = None,
 ) -> None:
     """Evaluate a policy: makespan mean and spread, success rate, invalid-action rate,
-    decisions per second (see mhandling.baselines.evaluate)."""
+    decisions per second (see mhandling.baselines.evaluate). With --table, the result
+    replaces (or adds) its row in a comparison made by `mhandling compare`."""
+    from mhandling.baselines.compare import add_evaluation
+    from mhandling.baselines.errors import RunError
     from mhandling.baselines.evaluate import evaluate as evaluate_policy
+    from mhandling.baselines.policies import NAMED_POLICIES, find_saved
 
+    name = policy if policy in NAMED_POLICIES else find_saved(policy).algo
+    if table is not None and not (table / "comparison.csv").is_file():
+        raise RunError(f"{table}: no comparison.csv here (make one with mhandling compare)")
     result = evaluate_policy(policy, env, episodes=episodes, seed=seed, mode=mode)
     if json_out is not None:
         _write(json_out, result.write)
+    if table is not None:
+        add_evaluation(table, name, result)
     ms = (
         f"{result.makespan_mean:.2f} ± {result.makespan_std:.2f} s"
         if result.makespan_mean is not None and result.makespan_std is not None

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mhandling.baselines.config import ALGOS, check_algo, env_key
+from mhandling.baselines.errors import RunError
 from mhandling.baselines.evaluate import Evaluation, evaluate
 
 #: MaskablePPO's target: makespan at most this many times the expert's (bundled factories).
@@ -199,16 +200,19 @@ def compare(
 
 def write_tables(rows: Sequence[Row], out: Path) -> None:
     """``comparison.csv`` and ``comparison.md`` in ``out``."""
+    _write_cells([row.cells() for row in rows], out)
+
+
+def _write_cells(table: Sequence[dict[str, str]], out: Path) -> None:
     with (out / "comparison.csv").open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=COLUMNS)
         writer.writeheader()
-        for row in rows:
-            writer.writerow(row.cells())
+        for c in table:
+            writer.writerow(c)
     heads = ("env", "policy", "mode", "makespan [s]", "× expert", "success", "invalid actions",
              "decisions/s", "training", "target")  # fmt: skip
     lines = ["| " + " | ".join(heads) + " |", "|" + " --- |" * len(heads)]
-    for row in rows:
-        c = row.cells()
+    for c in table:
         makespan = "no success"
         if c["makespan_mean"]:
             makespan = f"{c['makespan_mean']} ± {c['makespan_std']}"
@@ -218,6 +222,40 @@ def write_tables(rows: Sequence[Row], out: Path) -> None:
         cells += (c["decisions_per_second"],)
         lines.append("| " + " | ".join((*cells, training, c["target"])) + " |")
     (out / "comparison.md").write_text("\n".join(lines) + "\n")
+
+
+def add_evaluation(out: str | Path, policy: str, ev: Evaluation) -> dict[str, str]:
+    """Put ``ev`` (of ``policy``: a name such as ``maskable_ppo``) into the comparison in
+    ``out`` (``comparison.csv`` and ``.md``, ``evaluations/<Env>/<policy>[-<mode>].json``),
+    replacing the row of the same environment, policy and mode, or placed after that
+    environment's rows; its ratio is to the table's expert of the same environment and mode.
+    The plot is left as it is (it shows the abstract mode only). Return the row's cells."""
+    out = Path(out)
+    if not (out / "comparison.csv").is_file():
+        raise RunError(f"{out}: no comparison.csv here (make one with mhandling compare)")
+    env = env_key(ev.env)
+    folder = out / "evaluations" / env
+    folder.mkdir(parents=True, exist_ok=True)
+    ev.write(folder / f"{policy}{'' if ev.mode == 'abstract' else '-' + ev.mode}.json")
+    table = [r for r in read_table(out / "comparison.csv")]
+    key = (env, policy, ev.mode)
+    expert = ev.makespan_mean if policy == "expert" else None
+    for r in table:
+        if policy != "expert" and (r["env"], r["policy"], r["mode"]) == (env, "expert", ev.mode):
+            expert = float(r["makespan_mean"]) if r["makespan_mean"] else None
+    ratio = ev.makespan_mean / expert if ev.makespan_mean is not None and expert else None
+    target = _target(env, policy, ratio) if ev.mode == "abstract" else ""
+    cells = Row(env, policy, ev.mode, ev, ratio, None, None, target).cells()
+    at = next((i for i, r in enumerate(table) if (r["env"], r["policy"], r["mode"]) == key), None)
+    if at is not None:
+        old = table[at]
+        cells["train_steps"], cells["train_seconds"] = old["train_steps"], old["train_seconds"]
+        table[at] = cells
+    else:
+        last = max((i for i, r in enumerate(table) if r["env"] == env), default=len(table) - 1)
+        table.insert(last + 1, cells)
+    _write_cells(table, out)
+    return cells
 
 
 def read_table(path: str | Path) -> list[dict[str, str]]:
