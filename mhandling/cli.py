@@ -382,6 +382,13 @@ def run(
         ),
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of motion planning and failures.")] = 0,
+    dispatch: Annotated[
+        str,
+        typer.Option(
+            help="commands (the paper's rule: a command starts once the earlier ones have) or "
+            "dependencies (independent hand-overs of a command start on their own)."
+        ),
+    ] = "commands",
     frames: Annotated[
         Path | None,
         typer.Option("--frames", help="With --video: also write six frames of it as one PNG."),
@@ -399,7 +406,9 @@ def run(
 
     if frames is not None and video is None:
         raise PlanningError("--frames needs --video (the frames are taken from the video)")
-    status = run_command(input, mode, video, json_out, console, failures=failures, seed=seed)
+    status = run_command(
+        input, mode, video, json_out, console, failures=failures, seed=seed, dispatch=dispatch
+    )
     if frames is not None and video is not None:
         from mhandling.sim.video import frame_sheet
 
@@ -510,6 +519,22 @@ def bench_motion_cmd(
     bench_motion(queries=queries, seed=seed, console=console)
     names = runs or list(bundled_scenarios())
     bench_runs({n: _scenario_of(n) for n in names}, seed=seed, console=console)
+
+
+@bench_app.command("dispatch")
+def bench_dispatch_cmd(
+    scenario: Annotated[
+        list[str] | None, typer.Argument(help="Scenarios (default: the bundled ones).")
+    ] = None,
+    mode: Annotated[str, typer.Option(help="kinematic or physics.")] = "kinematic",
+    seed: Annotated[int, typer.Option()] = 0,
+) -> None:
+    """Executed makespans when commands start by the paper's rule and by dependencies."""
+    from mhandling.resources import bundled_scenarios
+    from mhandling.sim.run import bench_dispatch
+
+    names = scenario or list(bundled_scenarios())
+    bench_dispatch({n: _scenario_of(n) for n in names}, mode=mode, seed=seed, console=console)
 
 
 @bench_app.command("plan")

@@ -10,7 +10,12 @@ actuators.
 * Each end-effector runs its own actions one after the other, in the order of the commands.
   A command's actions start once every earlier command has started and the end-effectors it
   names are free (the paper's rule); the actions of one command, and the moves of different
-  end-effectors, run at the same time.
+  end-effectors, run at the same time. With ``dispatch="dependencies"`` (ours) a command is
+  split into its parts that share no end-effector and no object, and a part waits only for
+  earlier parts that share one with it.
+* An arm's move to take an object from a mobile robot or a pallet waits until that holder
+  has brought it in (its move runs or is next in its queue); a move whose start or goal is
+  blocked only by robots or objects that will move away waits for them (:meth:`_blocked`).
 * A move goes to the configuration that :func:`~mhandling.sim.cartesian.convert_step` gives
   for the step it leads to: for the approach of a transfer, that end-effector's configuration
   at the transfer; for a loaded move of its own, its configuration at the displacement's
@@ -137,6 +142,10 @@ SAME_Q = 1e-4
 #: base moves shorter than this [m or rad] go straight, unplanned (a robot that drifted off
 #: its pose in dynamics may overlap what stands beside it at the start)
 NUDGE = 0.01
+#: motion errors that a move waits out when only movers cause them (:meth:`Executor._blocked`)
+BLOCKED_CAUSES = ("the goal", "the start pose")
+#: how the commands of a plan are dispatched (see :class:`Executor`)
+DISPATCH = ("commands", "dependencies")
 #: handling time [s] of a grasp or ungrasp whose arc has no duration
 DEFAULT_HANDLING = 1.0
 #: a move whose goal is taken by a robot or an object that will move away waits, trying again
@@ -413,6 +422,27 @@ def step_actions(domain: Domain, obj: str, step: Step) -> tuple[Command, ...]:
     return (*out, Command(len(out), step.start, transfer))
 
 
+def _parts(items: tuple[_Queued, ...]) -> list[tuple[_Queued, ...]]:
+    """``items`` (one command's actions) in groups linked by a shared end-effector or object,
+    in the order of their first action."""
+    groups: list[list[_Queued]] = []
+    keys: list[set[str]] = []
+    for q in items:
+        mine = {"ee:" + q.action.ee, "obj:" + q.action.object}
+        hit = [i for i, k in enumerate(keys) if k & mine]
+        if not hit:
+            groups.append([q])
+            keys.append(mine)
+            continue
+        first = hit[0]
+        groups[first].append(q)
+        keys[first] |= mine
+        for i in reversed(hit[1:]):  # q joins groups that were apart until now
+            groups[first] += groups.pop(i)
+            keys[first] |= keys.pop(i)
+    return [tuple(sorted(g, key=items.index)) for g in groups]
+
+
 # --------------------------------------------------------------------------- the executor
 
 
@@ -427,6 +457,10 @@ class Executor:
         failures: Failure rules to inject.
         replan: Replan after a failed motion (plans executed with :meth:`execute` only).
         planner: The time-varying planner used to replan.
+        dispatch: ``"commands"`` (the paper's rule: a command starts once every earlier one
+            has started) or ``"dependencies"`` (each command is split into its independent
+            parts, hand-overs that share no end-effector and no object, and a part waits only
+            for the earlier parts that share one with it; see :data:`DISPATCH`).
         checker: The arc checker used to replan (default: the kinematic check of the scene).
         progress: Called as ``progress(t, text)`` when an action starts, is skipped or fails,
             a robot gives way, a collision is seen, a replan is made.
@@ -444,6 +478,7 @@ class Executor:
         failures: Iterable[FailureRule] = (),
         replan: bool = True,
         planner: str = "sipp",
+        dispatch: str = "commands",
         checker: Callable | None = None,
         progress: Callable[[float, str], None] | None = None,
         on_step: Callable[[float, mujoco.MjData], None] | None = None,
@@ -457,6 +492,9 @@ class Executor:
         self.injector = FailureInjector(failures, seed)
         self.replanning = replan
         self.planner = planner
+        if dispatch not in DISPATCH:
+            raise ExecutionError(f"dispatch must be one of {', '.join(DISPATCH)}, not {dispatch!r}")
+        self.dispatch = dispatch
         self._checker = checker
         self.progress = progress
         self.on_step = on_step
@@ -515,7 +553,7 @@ class Executor:
         for op in plan.planned:
             self.steps[op.name] = list(op.steps)
             self.progress_k[op.name] = 0
-        self.streams.append(deque(tuple(_Queued(a) for a in c.actions) for c in plan.commands))
+        self.streams.append(self._stream(plan.commands, None))
         horizon = 10.0 * max(plan.makespan, 1.0) + 600.0
         while self._settle():
             if self.t > horizon:
@@ -690,10 +728,24 @@ class Executor:
         commands in order: a command is dispatched once the earlier ones have started)."""
         changed = False
         for stream in self.streams:
+            blocked_ees: set[str] = set()  # of earlier commands still waiting (dependencies)
+            blocked_objects: set[str] = set()
+            waiting: deque[tuple[_Queued, ...]] = deque()
             while stream:
                 cmd = stream[0]
-                if any(q.action.ee in self.running or self.queues[q.action.ee] for q in cmd):
-                    break
+                ees = {q.action.ee for q in cmd}
+                objs = {q.action.object for q in cmd}
+                if (
+                    ees & blocked_ees
+                    or objs & blocked_objects
+                    or any(ee in self.running or self.queues[ee] for ee in ees)
+                ):
+                    if self.dispatch == "commands":
+                        break
+                    blocked_ees |= ees
+                    blocked_objects |= objs
+                    waiting.append(stream.popleft())
+                    continue
                 self.groups += 1
                 # an end-effector lets go of what it holds before it moves empty towards its
                 # next object (the two share a command when that move takes no planned time)
@@ -704,6 +756,7 @@ class Executor:
                 }
                 stream.popleft()
                 changed = True
+            stream.extendleft(reversed(waiting))
         self.streams = [s for s in self.streams if s]
         return changed
 
@@ -816,7 +869,8 @@ class Executor:
     def _waits(self, item: _Queued) -> bool:
         """Whether ``item`` must wait: for the end of its object's previous transfer (the
         giver's retreat included), or, an arm's move, for its transfer partner (a mobile robot
-        or a pallet) to finish its move into place."""
+        or a pallet) to finish its move into place, or to start it when it is next in the
+        partner's queue."""
         a = item.action
         if a.object in self.failed:
             return False
@@ -839,7 +893,17 @@ class Executor:
             return False
         partner = step.target.ee if step.source.ee == a.ee else step.source.ee
         other = self.running.get(partner)
-        return other is not None and other.action.type is ActionType.MOVE and other.traj is not None
+        if other is not None and other.action.type is ActionType.MOVE and other.traj is not None:
+            return True
+        # the partner has yet to bring the object in (its move waits): so does the arm
+        queued = self.queues.get(partner)
+        head = queued[0].action if queued else None
+        return (
+            head is not None
+            and head.type is ActionType.MOVE
+            and head.object == a.object
+            and not self.scene.end_effectors[partner].active
+        )
 
     def _arm_in_the_way(self, a: Action, k: int) -> bool:
         """Whether the goal of arm move ``a`` (step ``k``'s configuration) collides with another
@@ -946,7 +1010,7 @@ class Executor:
         that will move away: other mobile robots or arms, objects they hold, objects with
         handling still to come (of a plan being executed; for single steps, only the objects
         whose handling is running or queued: nothing else is sure to move)."""
-        if not error.cause.startswith("the goal") or not error.contacts:
+        if not error.cause.startswith(BLOCKED_CAUSES) or not error.contacts:
             return False
         ees, objs = self.scene.end_effectors, self.scene.objects
         seen = set()
@@ -1454,12 +1518,19 @@ class Executor:
                 why = "no path after replanning" if n == obj else "skipped by the replan"
                 self.failed[n] = "; ".join([*self.history.get(n, []), why])
         if plan is not None:
-            self.streams.append(
-                deque(
-                    tuple(_Queued(a) for a in c.actions if a.object in planned)
-                    for c in plan.commands
-                )
-            )
+            self.streams.append(self._stream(plan.commands, set(planned)))
+
+    def _stream(
+        self, commands: Iterable[Command], objects: set[str] | None
+    ) -> deque[tuple[_Queued, ...]]:
+        """The queued form of a plan's ``commands`` (their actions on ``objects`` only, when
+        given), split into independent parts when dispatching by dependencies."""
+        out: deque[tuple[_Queued, ...]] = deque()
+        for c in commands:
+            items = tuple(_Queued(a) for a in c.actions if objects is None or a.object in objects)
+            parts = _parts(items) if self.dispatch == "dependencies" else [items]
+            out.extend(p for p in parts if p)
+        return out
 
 
 # --------------------------------------------------------------------------- public

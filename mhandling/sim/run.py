@@ -6,7 +6,8 @@ world (:class:`~mhandling.sim.physics.PhysicsWorld`; ``mode``) (optionally recor
 with :class:`~mhandling.sim.video.VideoRecorder`) and returns the run report as a JSON-ready
 dict (format :data:`RUN_FORMAT`):
 
-* ``plan``: the plan (``Plan.to_json``); ``planned_makespan``, ``executed_makespan`` [s].
+* ``plan``: the plan (``Plan.to_json``); ``planned_makespan``, ``executed_makespan`` [s];
+  ``dispatch``: how the commands were started (``commands`` or ``dependencies``).
 * ``delivered``, ``undelivered``: object names, in plan order; ``skipped``: the objects the
   planner skipped (they are in neither list: they were never executed).
 * ``objects``: per planned object, ``delivered``, its final ``pose`` (``position`` [m],
@@ -91,6 +92,14 @@ def check_mode(mode: str) -> None:
         raise RunModeError(f"unknown mode {mode!r}; choose one of {', '.join(MODES)}")
 
 
+def check_dispatch(dispatch: str) -> None:
+    """Raise :class:`RunModeError` unless ``dispatch`` is a way of starting commands."""
+    from mhandling.sim.execute import DISPATCH
+
+    if dispatch not in DISPATCH:
+        raise RunModeError(f"unknown dispatch {dispatch!r}; choose one of {', '.join(DISPATCH)}")
+
+
 def run_scenario(
     scenario: Scenario,
     *,
@@ -102,6 +111,7 @@ def run_scenario(
     height: int | None = None,
     seed: int = 0,
     failures: tuple[FailureRule, ...] = (),
+    dispatch: str = "commands",
 ) -> dict[str, Any]:
     """Plan ``scenario`` with the kinematic check, execute it and return the run report.
 
@@ -114,6 +124,8 @@ def run_scenario(
         fps, width, height: Video settings (default those of :mod:`mhandling.sim.video`).
         seed: Seed of the motion planners and of the injected failures.
         failures: Failures to inject (each triggers replanning).
+        dispatch: How commands start: ``"commands"`` (the paper's rule) or
+            ``"dependencies"`` (see :class:`~mhandling.sim.execute.Executor`).
 
     Returns:
         The report (see the module docstring); ``json.dumps`` takes it as it is.
@@ -122,6 +134,7 @@ def run_scenario(
         RunModeError: ``mode`` is not one of :data:`MODES`.
     """
     check_mode(mode)
+    check_dispatch(dispatch)
     from mhandling.sim.render import ensure_gl
 
     ensure_gl()
@@ -139,6 +152,7 @@ def run_scenario(
         height=height,
         seed=seed,
         failures=failures,
+        dispatch=dispatch,
     )
 
 
@@ -154,6 +168,7 @@ def _execute(
     height: int | None,
     seed: int,
     failures: tuple[FailureRule, ...] = (),
+    dispatch: str = "commands",
 ) -> dict[str, Any]:
     """The second half of :func:`run_scenario`, from the output of ``plan_with_kinematics``."""
     from mhandling.sim import video as video_mod
@@ -179,6 +194,7 @@ def _execute(
             failures=failures,
             progress=on_progress,
             on_step=on_step,
+            dispatch=dispatch,
         )
         return ex.execute(plan)
 
@@ -197,6 +213,7 @@ def _execute(
         "format": RUN_FORMAT,
         "scenario": scenario.name,
         "mode": mode,
+        "dispatch": dispatch,
         "planned_makespan": _num(plan.makespan),
         "executed_makespan": _num(report.executed_makespan),
         "delivered": list(report.delivered),
@@ -287,6 +304,7 @@ def run_command(
     *,
     failures: tuple[FailureRule, ...] = (),
     seed: int = 0,
+    dispatch: str = "commands",
 ) -> int:
     """``mhandling run``: plan and execute INPUT, print progress and a summary, write the JSON
     report and the video. Returns 0 when every object is delivered, 1 otherwise.
@@ -302,6 +320,7 @@ def run_command(
     from mhandling.inputs import load_input
 
     check_mode(mode)
+    check_dispatch(dispatch)
     loaded = load_input(input)
     if loaded.scenario is None:
         raise PlanningError(
@@ -362,6 +381,7 @@ def run_command(
             height=None,
             seed=seed,
             failures=failures,
+            dispatch=dispatch,
         )
         bar.update(task, completed=total, description="done")
     seconds = time.perf_counter() - started
@@ -489,5 +509,61 @@ def bench_runs(
             f"{r['delivered']}/{r['objects']}",
             str(r["collisions"]),
         )
+    (console or RichConsole()).print(table)
+    return rows
+
+
+def bench_dispatch(
+    scenarios: Mapping[str, Scenario],
+    *,
+    mode: str = "kinematic",
+    seed: int = 0,
+    console: Console | None = None,
+) -> list[dict[str, Any]]:
+    """Executed makespans of the two ways of starting commands: per scenario, plan once with
+    the kinematic check, execute the plan with ``dispatch="commands"`` (the paper's rule) and
+    with ``"dependencies"``; print a table and return its rows (``scenario``, ``planned`` [s],
+    and per dispatch its ``executed`` makespan [s], ``delivered`` count and ``collisions``)."""
+    from rich.console import Console as RichConsole
+    from rich.table import Table
+
+    from mhandling.sim.cartesian import plan_with_kinematics
+    from mhandling.sim.execute import DISPATCH
+    from mhandling.sim.render import ensure_gl
+
+    check_mode(mode)
+    ensure_gl()
+    rows: list[dict[str, Any]] = []
+    for name, scenario in scenarios.items():
+        planned = plan_with_kinematics(scenario)
+        row: dict[str, Any] = {"scenario": name, "planned": planned[0].makespan}
+        for dispatch in DISPATCH:
+            report = _execute(
+                scenario, planned, mode, None, None, fps=None, width=None, height=None,
+                seed=seed, dispatch=dispatch,
+            )  # fmt: skip
+            row[dispatch] = {
+                "executed": report["executed_makespan"],
+                "delivered": len(report["delivered"]),
+                "objects": len(report["delivered"]) + len(report["undelivered"]),
+                "collisions": len(report["collisions"]),
+            }
+        rows.append(row)
+    table = Table(title=f"Executed makespan \\[s] by dispatch ({mode} mode)")
+    table.add_column("scenario", no_wrap=True)
+    table.add_column("planned", justify="right")
+    for dispatch in DISPATCH:
+        table.add_column(dispatch, justify="right")
+    table.add_column("ratio", justify="right")
+    for r in rows:
+        cells = [r["scenario"], f"{r['planned']:.1f}"]
+        for dispatch in DISPATCH:
+            d = r[dispatch]
+            extra = "" if d["delivered"] == d["objects"] else f" ({d['delivered']}/{d['objects']})"
+            extra += f" [red]{d['collisions']} coll.[/red]" if d["collisions"] else ""
+            cells.append(f"{d['executed']:.1f}{extra}")
+        a, b = (r[d]["executed"] for d in DISPATCH)
+        cells.append(f"{b / a:.2f}" if a > 0 else "-")
+        table.add_row(*cells)
     (console or RichConsole()).print(table)
     return rows
