@@ -583,6 +583,7 @@ def rollout(
         "demos"
     ),
     seed: Annotated[int, typer.Option(help="Seed of the first episode (then +1 each).")] = 0,
+    mode: Annotated[str, typer.Option(help="abstract, kinematic or physics.")] = "abstract",
 ) -> None:
     """Record demonstrations (observations, actions, masks, rewards; format mhandling-demos/1,
     see mhandling.rollout) with a progress bar."""
@@ -600,6 +601,7 @@ def rollout(
                 policy=policy,
                 episodes=episodes,
                 seed=seed,
+                env_kwargs={"mode": mode},
                 progress=lambda k: bar.advance(task),
             )
         except OSError as exc:

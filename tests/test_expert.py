@@ -113,6 +113,22 @@ def test_rollout_command(tmp_path) -> None:
     assert len(list(out.glob("episode_*.npz"))) == 3
 
 
+def test_rollout_command_in_kinematic_mode(tmp_path) -> None:
+    out = tmp_path / "demos"
+    cmd = ["rollout", "DualArmTable-v0", "--mode", "kinematic", "--out", str(out)]
+    result = CliRunner().invoke(app, cmd)
+    assert result.exit_code == 0, result.output
+    meta = json.loads((out / "metadata.json").read_text())
+    assert meta["env_kwargs"] == {"mode": "kinematic"}
+    assert [e["terminated"] for e in meta["episodes"]] == [True]
+    import subprocess
+    import sys
+
+    bad = [sys.executable, "-m", "mhandling.cli", *cmd[:3], "wishful", "--out", str(out)]
+    done = subprocess.run(bad, check=False, capture_output=True, text=True)
+    assert done.returncode == 2 and "unknown mode 'wishful'" in done.stderr
+
+
 def test_rollout_command_refuses_bad_input(tmp_path) -> None:
     import subprocess
     import sys
