@@ -63,3 +63,27 @@ def test_committed_policy_reproduces_the_table(
         return
     spread = float(row["makespan_std"]) + 0.005  # the table is rounded to 0.01 s
     assert abs(got["makespan_mean"] - float(row["makespan_mean"])) <= spread
+
+
+KINEMATIC = [r for r in read_table(RESULTS / "comparison.csv") if r["mode"] == "kinematic"]
+
+
+def test_the_table_has_learned_policies_evaluated_in_the_simulator() -> None:
+    rows = {r["policy"]: r for r in KINEMATIC if r["env"] == "TwoArmsTwoMobiles-v0"}
+    assert {"expert", "maskable_ppo"} <= set(rows)
+    for row in rows.values():
+        assert float(row["success_rate"]) > 0.0 and row["makespan_mean"]
+
+
+@pytest.mark.parametrize("row", [_param(r) for r in KINEMATIC if r["policy"] in SAVED_ALGOS])
+def test_committed_policy_reproduces_its_kinematic_episodes(row: dict[str, str]) -> None:
+    # the first two of the committed episodes, in MuJoCo (a few seconds each)
+    from mhandling.baselines.evaluate import evaluate
+
+    env, algo = row["env"], row["policy"]
+    stated = json.loads((RESULTS / "evaluations" / env / f"{algo}-kinematic.json").read_text())
+    got = evaluate(POLICIES / f"{algo}_{env}", env, episodes=2, mode="kinematic")
+    assert got.seed == stated["seed"]
+    assert list(got.makespans) == pytest.approx(stated["makespans"][:2], abs=1e-6)
+    spread = float(row["makespan_std"]) + 0.005
+    assert all(abs(m - float(row["makespan_mean"])) <= 3 * spread for m in got.makespans)
