@@ -2,11 +2,19 @@
 # two arms and of the table are approximated by cuboids; their intersections are the three
 # workspaces, derived here rather than listed: w1 (table and right arm), w2 (table and both
 # arms), w3 (table and left arm). Three objects cross the table, one of them turned upside
-# down on its way (a re-grasp through the side grasp). The objects stand in a row 0.65 m in
-# front of the arms, where an LWR on the table edge points straight down at them without folding
-# its elbow to the limit; side grasps take the parts low (6 cm and 4 cm above their bottom, clear
-# of a top grasp in a hand-over) and come down at 35 degrees, so that the wrist stays above the
-# table top.
+# down on its way. The objects stand in a row 0.65 m in front of the arms, where an LWR on the
+# table edge points straight down at them without folding its elbow to the limit; the cuboids
+# reach 0.5 m above the table top, so that objects held in the air (at the workspaces' centres,
+# 0.25 m above the top) leave room under them for a hand coming from below.
+# Turning a cylinder over takes a side grasp whose pose in the object's frame is the same when
+# it is taken and when it is put down (a rigid grasp does not slide): the side grasp's approach
+# is given in the object's frame, towards +y (away from the arms) and 25 degrees towards the
+# object's top, 4 cm above its bottom (clear of a top grasp's fingers). Upright, that hand
+# comes from below, so the left arm takes the cylinder in the air from the right arm's top
+# grasp in w2; flipped (a half turn about y, the axis the arms reach along), it comes down at
+# 25 degrees towards the table, wrist above the table top, and sets the cylinder down in w3.
+# The box's side grasp (4 cm above its bottom, 35 degrees down from the horizontal, from the
+# arm's base) is not used to turn it over.
 format: mhandling-scenario/1
 name: dual_arm_table
 description: Fig. 3 and 5 of the paper, two arms and a table with three derived workspaces.
@@ -15,8 +23,9 @@ object_types:
   cylinder:
     model: cylinder
     grasps: {top: [top], side: [side], upright: [bottom], flipped: [top]}
-    orientations: {flipped: [180, 0, 0]}
-    approaches: {side: {point: [0, 0, 0.06], tilt: 35}}
+    orientations: {flipped: [0, 180, 0]}
+    approaches:
+      side: {point: [0, 0, 0.04], direction: [0, 0.9063, 0.4226], closing: [1, 0, 0]}
   box:
     model: box
     grasps: {top: [top], side: [side], upright: [bottom]}
@@ -29,7 +38,7 @@ end_effectors:
     base: [0.0, 0.0, 0.0, 0]
     capacity: 4
     reach:
-      - {min: [-0.6, -0.4, 0.75], max: [0.6, 0.4, 1.05]}
+      - {min: [-0.6, -0.4, 0.75], max: [0.6, 0.4, 1.25]}
     grasps: {cylinder: [upright, flipped], box: [upright]}
   - name: right_arm
     kind: arm
@@ -38,7 +47,7 @@ end_effectors:
     speed: 0.5
     home: [0.4, 0.0, 0.9]
     reach:
-      - {min: [-0.15, -0.4, 0.75], max: [0.6, 0.4, 1.05]}
+      - {min: [-0.15, -0.4, 0.75], max: [0.6, 0.4, 1.25]}
     grasps: {cylinder: [top, side], box: [top, side]}
   - name: left_arm
     kind: arm
@@ -47,7 +56,7 @@ end_effectors:
     speed: 0.5
     home: [-0.4, 0.0, 0.9]
     reach:
-      - {min: [-0.6, -0.4, 0.75], max: [0.15, 0.4, 1.05]}
+      - {min: [-0.6, -0.4, 0.75], max: [0.15, 0.4, 1.25]}
     grasps: {cylinder: [top, side], box: [top, side]}
 
 workspaces:

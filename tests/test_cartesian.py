@@ -461,8 +461,10 @@ def test_a_mobile_manipulator_moves_its_base_and_arm() -> None:
 #   assembly_chain: a side grasp handed to a top grasp in the air cannot back off 8 cm (the
 #     wrist would come too close to its base), and the pitcher's handle grasp folds the wrist
 #     into itself where the handle points away from the arm;
-#   dual_arm_table: a top grasp handed to a side grasp above w2 leaves the taker's wrist too
-#     close to its base (the elbow at its limit).
+#   dual_arm_table: the box's top grasp handed to a side grasp above w2 leaves the taker's
+#     wrist too close to its base (the elbow at its limit); the cylinder's side grasp points
+#     towards its top, so an upright cylinder cannot be put down with it (the hand would come
+#     from under the table).
 # The kinematic plans go around them (test_kinematic_plans_of_the_bundled_scenarios_...).
 KNOWN_FAILURES: dict[str, set[str]] = {
     "assembly": set(),
@@ -477,8 +479,7 @@ KNOWN_FAILURES: dict[str, set[str]] = {
     },
     "dual_arm_table": {
         "box: left_arm/top@w2 -> right_arm/side@w2",
-        "cylinder_flipped: right_arm/top@w2 -> left_arm/side@w2",
-        "cylinder_upright: right_arm/top@w2 -> left_arm/side@w2",
+        "cylinder_upright: left_arm/side@w3 -> table/upright@w3",
     },
     "simple_factory": set(),
     "two_arms_one_mobile": set(),
