@@ -356,6 +356,7 @@ def _physics_run(name: str) -> dict[str, Any]:
         "two_arms_one_mobile",
         "assembly",  # 5 s
         "simple_factory",  # 6 s
+        "dual_arm_table",  # 6 s
         pytest.param("assembly_chain", marks=pytest.mark.slow),  # 40 s
     ],
 )
@@ -385,6 +386,38 @@ def test_the_physics_mode_delivers_every_object(name: str) -> None:
         executed = [(h["object"], h["end"] is None) for h in occ["executed"]]
         assert executed == planned, ee
     assert report["executed_makespan"] > report["planned_makespan"] > 0.0
+
+
+def _in_object_frame(conv: StepConversion, ee: str) -> Pose:
+    """Where ``ee``'s tcp is for ``conv``, in the frame of the object's pose there."""
+    assert conv.object_pose is not None
+    target = conv.config(ee).target
+    assert target is not None
+    rot = conv.object_pose.matrix
+    return Pose.of(rot.T @ (target.pos - conv.object_pose.pos), rot.T @ target.matrix)
+
+
+def test_the_flipped_cylinder_is_turned_over_by_the_hand_that_holds_it() -> None:
+    # a weld keeps the object where the hand took it: the side grasp that turns
+    # dual_arm_table's cylinder over must hold it the same way when it takes it (in the air,
+    # from the other arm) and when it sets it down upside down, or the physics world lets it
+    # go where the hand has it, tilted beside its goal
+    plan, scene = _planned("dual_arm_table")
+    steps = plan.object("cylinder_flipped").steps
+    take = next(k for k, s in enumerate(steps) if s.is_transition and s.target.grasp == "side")
+    put = next(k for k, s in enumerate(steps) if s.is_transition and s.source.grasp == "side")
+    assert steps[put].target.grasp == "flipped" and put == len(steps) - 1
+    arm = steps[take].target.ee
+    assert steps[take].source.ee != arm and scene.end_effectors[steps[take].source.ee].active
+    taken = _in_object_frame(_conv("dual_arm_table", "cylinder_flipped", take), arm)
+    set_down = _in_object_frame(_conv("dual_arm_table", "cylinder_flipped", put), arm)
+    assert taken.angle_to(set_down) < 0.01
+    # the hand holds the cylinder PLACE_LIFT (5 mm) above the table: along its axis
+    assert taken.distance_to(set_down) < 6e-3
+    put_pose = _conv("dual_arm_table", "cylinder_flipped", put).object_pose
+    assert put_pose is not None and put_pose.matrix[2, 2] < -0.99  # upside down
+    report = _physics_run("dual_arm_table")
+    assert report["objects"]["cylinder_flipped"]["delivered"]
 
 
 def test_the_kinematic_mode_has_no_physics_figures() -> None:
