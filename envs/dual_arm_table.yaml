@@ -4,8 +4,8 @@
 # arms), w3 (table and left arm). Three objects cross the table, one of them turned upside
 # down on its way. The objects stand in a row 0.65 m in front of the arms, where an LWR on the
 # table edge points straight down at them without folding its elbow to the limit; the cuboids
-# reach 0.5 m above the table top, so that objects held in the air (at the workspaces' centres,
-# 0.25 m above the top) leave room under them for a hand coming from below.
+# reach 0.5 m above the table top, so that an object held in the air (its grasp point at the
+# workspace's centre, 0.25 m above the top) leaves room under it for a hand coming from below.
 # Turning a cylinder over takes a side grasp whose pose in the object's frame is the same when
 # it is taken and when it is put down (a rigid grasp does not slide): the side grasp's approach
 # is given in the object's frame, towards +y (away from the arms) and 25 degrees towards the

@@ -614,8 +614,10 @@ def test_plan_cli_backtracks_on_arcs_the_scene_cannot_realise(
         main()
     assert exc.value.code in (0, None)
     out = capsys.readouterr().out
+    # the side grasp that turns the cylinder over points towards its top: from the table it
+    # would come from under the table top, so the plan takes it in the air from the other arm
     assert (
-        "cylinder_upright: right_arm/top@w2 -> left_arm/side@w2 rejected (left_arm: no "
-        "inverse-kinematics solution" in out
+        "cylinder_flipped: table/upright@w2 -> left_arm/side@w2 rejected (left_arm: the arm "
+        "collides there" in out
     )
     assert "planned 3, skipped 0" in out
