@@ -463,8 +463,8 @@ def test_a_mobile_manipulator_moves_its_base_and_arm() -> None:
 #     into itself where the handle points away from the arm;
 #   dual_arm_table: the box's top grasp handed to a side grasp above w2 leaves the taker's
 #     wrist too close to its base (the elbow at its limit); the cylinder's side grasp points
-#     towards its top, so an upright cylinder cannot be put down with it (the hand would come
-#     from under the table).
+#     towards its top, so an upright cylinder can neither be put down with it nor carried with
+#     it to just above the table (the hand would come from under the table top).
 # The kinematic plans go around them (test_kinematic_plans_of_the_bundled_scenarios_...).
 KNOWN_FAILURES: dict[str, set[str]] = {
     "assembly": set(),
@@ -479,6 +479,7 @@ KNOWN_FAILURES: dict[str, set[str]] = {
     },
     "dual_arm_table": {
         "box: left_arm/top@w2 -> right_arm/side@w2",
+        "cylinder_upright: left_arm/side@w2 -> left_arm/side@w3",
         "cylinder_upright: left_arm/side@w3 -> table/upright@w3",
     },
     "simple_factory": set(),
