@@ -39,6 +39,7 @@ DT = 0.02
 ARM_BOUND = 0.01  # rad
 BASE_BOUND = 0.005  # m
 YAW_BOUND = 0.01  # rad
+PALLET_BOUND = 0.005  # m
 
 
 @functools.cache
@@ -357,7 +358,7 @@ def _physics_run(name: str) -> dict[str, Any]:
         "assembly",  # 5 s
         "simple_factory",  # 6 s
         "dual_arm_table",  # 6 s
-        pytest.param("assembly_chain", marks=pytest.mark.slow),  # 40 s
+        pytest.param("assembly_chain", marks=pytest.mark.slow),  # 15 to 90 s (machine load)
     ],
 )
 def test_the_physics_mode_delivers_every_object(name: str) -> None:
@@ -377,6 +378,8 @@ def test_the_physics_mode_delivers_every_object(name: str) -> None:
         assert 0.0 < figures["tracking_base"] < BASE_BOUND
     else:
         assert figures["tracking_base"] == 0.0
+    if any(ee.kind == "conveyor" for ee in scenario.end_effectors):
+        assert 0.0 < figures["tracking_other"] < PALLET_BOUND  # the pallets ride on time
     assert figures["tracking_yaw"] < YAW_BOUND
     assert figures["release_jump"] < RELEASE_SNAP  # every release set down where it belongs
     assert 0.0 < figures["settling"] < SETTLE_TIME

@@ -18,7 +18,11 @@ few calls, as it drives its kinematic world:
   the previous commanded velocity to the new one (corrected to end at the new position), so
   the velocity feedforward is that of the substep, not of the step's end; the inertial
   feedforward adds the Coriolis and centrifugal forces (``qfrc_bias`` less gravity, which the
-  models compensate). A joint at rest (no trajectory) within :data:`HOLD_SNAP` of its set
+  models compensate) and the joints' own damping at the step's mean commanded velocity (a
+  conveyor's pallet slide has 5 N s/m). A pallet drive's control range reaches
+  :data:`~mhandling.sim.scene.PALLET_LEAD` beyond the pallet's travel, so that the velocity
+  lead of its target is not clipped near the belt's ends (clipped, the pallet lagged 15 mm).
+  A joint at rest (no trajectory) within :data:`HOLD_SNAP` of its set
   point, and nearly still, is then set onto it: the position servo would take seconds to
   close the last fraction of a millimetre, and the motion planners, which start from where a
   robot stands and test it on a 5 cm occupancy grid, must find it where it was sent (a mobile
@@ -301,7 +305,9 @@ class PhysicsWorld(KinematicWorld):
             ff += data.qfrc_bias - data.qfrc_gravcomp  # Coriolis and centrifugal forces
             for i in self._tracked:
                 d = self._drives[i]
-                data.qfrc_applied[d.dof] = ff[d.dof]
+                # the joint's own damping at the step's mean commanded velocity
+                damping = float(model.dof_damping[d.dof]) * (v0[i] + 0.5 * a[i] * h)
+                data.qfrc_applied[d.dof] = ff[d.dof] + damping
         for k in range(1, n + 1):
             s = k / n
             tau = s * h

@@ -265,6 +265,11 @@ def _build_scene(scenario: Scenario, check: bool) -> Scene:
     return scene
 
 
+#: room [m] of the pallet drive's control range beyond the pallet's travel (the velocity lead
+#: of the physics world's targets: kv / kp = 0.3 s at up to 1 m/s)
+PALLET_LEAD = 0.3
+
+
 def _stretch_conveyor(child: mujoco.MjSpec, length: float) -> None:
     """Make the conveyor model's belt ``length`` [m] long; its pallet travels to 0.2 m from
     either end."""
@@ -277,7 +282,9 @@ def _stretch_conveyor(child: mujoco.MjSpec, length: float) -> None:
             geom.size = [geom.size[0] * factor, geom.size[1], geom.size[2]]
     travel = 0.5 * length - 0.2
     child.joint("pallet_slide").range = [-travel, travel]
-    child.actuator("pallet_drive").ctrlrange = [-travel, travel]
+    # the physics world's target leads the position by (kv / kp) times the velocity: the
+    # control range leaves room for that lead at the ends of the travel
+    child.actuator("pallet_drive").ctrlrange = [-travel - PALLET_LEAD, travel + PALLET_LEAD]
 
 
 def _attach_ee(spec: mujoco.MjSpec, ee: EESpec, model: str, base_qpos: dict[str, float]) -> EEInfo:

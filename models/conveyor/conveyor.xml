@@ -3,7 +3,8 @@
     Belt conveyor, 2.0 m long (x) and 0.4 m wide (y), belt top 0.75 m above the floor,
     carrying a pallet on the slide joint "pallet_slide" along the belt (x). The position
     actuator "pallet_drive" sets the pallet position in metres from the belt centre
-    (range -0.8 to 0.8). The site "pallet" marks the centre of the pallet's top surface:
+    (travel -0.8 to 0.8; its control range reaches 0.3 m beyond, for the velocity lead
+    kv / kp times the velocity that the physics world adds to its targets). The site "pallet" marks the centre of the pallet's top surface:
     the movable end-effector of Fig. 2c. The belt itself does not move; the pallet rides
     1 mm above it on its joint.
   -->
@@ -90,7 +91,7 @@
   </contact>
 
   <actuator>
-    <position name="pallet_drive" joint="pallet_slide" ctrlrange="-0.8 0.8" kp="200" kv="60"
+    <position name="pallet_drive" joint="pallet_slide" ctrlrange="-1.1 1.1" kp="200" kv="60"
       forcerange="-20 20"/>
   </actuator>
 
