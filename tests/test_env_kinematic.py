@@ -9,6 +9,7 @@ import pytest
 import mhandling
 from mhandling.env_errors import EnvConfigError, ModeUnavailableError
 from mhandling.gym_env import HandlingEnv, RandomFactoryEnv
+from mhandling.sim.execute import POS_TOLERANCE
 
 
 def run(env: gym.Env, steps: int, seed: int = 0) -> list[tuple]:
@@ -133,3 +134,17 @@ def test_the_expert_finishes_in_kinematic_mode(env_id: str) -> None:
     assert report.undelivered == () and report.collisions == ()
     # the expert plans with the kinematic check; executed durations are the motions'
     assert env.unwrapped.core.t > env.unwrapped.core.bound.duration.max()
+
+
+@pytest.mark.parametrize("env_id", ["DualArmTable-v0", "SimpleFactory-v0", "TwoArmsTwoMobiles-v0"])
+def test_the_expert_finishes_in_physics_mode(env_id: str) -> None:
+    # the same policy in MuJoCo's dynamics: actuators track the motions, welds hold the objects
+    env = gym.make(f"mhandling/{env_id}", mode="physics")
+    steps = run(env, 2000)
+    *_, term, trunc, _ = steps[-1]
+    assert term and not trunc
+    report = env.unwrapped.backend.executor.report()
+    assert report.mode == "physics"
+    assert report.undelivered == () and report.collisions == ()
+    for name, result in report.objects.items():
+        assert result.delivered and result.position_error <= POS_TOLERANCE, name
