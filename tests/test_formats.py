@@ -44,6 +44,22 @@ def test_our_domains_and_plans_follow_the_schemas(name: str) -> None:
     jsonschema.validate(plan_domain(domain).to_json(), schema("plan.schema.json"))
 
 
+@pytest.mark.parametrize(
+    ("planner", "order"), [("sipp", "fifo"), ("sipp", "search"), ("cpsat", "fifo")]
+)
+def test_solved_plans_with_their_bound_follow_the_schema(planner: str, order: str) -> None:
+    from mhandling.solve import solve
+
+    domain = load_input("two_arms_two_mobiles").domain
+    plan = solve(domain, planner=planner, order=order, time_limit=1.0).to_json()
+    jsonschema.validate(plan, schema("plan.schema.json"))
+    assert {"lower_bound", "lower_bound_source", "gap"} <= set(plan)
+    assert set(plan) <= set(schema("plan.schema.json")["properties"])  # every field documented
+    bad = {**plan, "gap": -0.5}
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(bad, schema("plan.schema.json"))
+
+
 @pytest.mark.parametrize("name", sorted(bundled_scenarios()))
 def test_database_and_domain_json_round_trips(name: str, tmp_path: Path) -> None:
     scenario = load_scenario(bundled_scenarios()[name])
