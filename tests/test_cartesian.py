@@ -208,22 +208,25 @@ def test_grasp_poses_follow_the_approach_of_each_grasp(name: str) -> None:
 
 
 def test_a_grasp_given_in_the_parts_frame_comes_from_above_when_it_lies() -> None:
-    # the socket's top grasp comes at 45 degrees from the arm's side of the line, in its own
-    # frame: down onto the part lying on its back, and down onto it standing on a tray
+    # the socket's top grasp comes at 45 degrees from the arm's side, in its own frame: down
+    # onto the part lying on its back, from KL's side of the line (-y); onto it standing on the
+    # right table, turned with its groove towards KR, from KR's side (-x)
     scene = _scene("assembly")
     lying = object_pose(scene, "socket", State("table_left", "lying", "left_table"))
     down = grasp_pose(scene, "socket", State("KL", "top", "left_table"), lying)
     assert down.matrix[:, 2] == pytest.approx([0.0, math.sqrt(0.5), -math.sqrt(0.5)], abs=1e-9)
-    upright = object_pose(scene, "socket", State("M1", "upright", "left_exchange"))
-    onto = grasp_pose(scene, "socket", State("KL", "top", "left_exchange"), upright)
-    assert onto.matrix[:, 2] == pytest.approx(down.matrix[:, 2], abs=1e-9)
+    upright = object_pose(scene, "socket", State("table_right", "upright", "right_table"))
+    onto = grasp_pose(scene, "socket", State("KR", "top", "right_table"), upright)
+    assert onto.matrix[:, 2] == pytest.approx([math.sqrt(0.5), 0.0, -math.sqrt(0.5)], abs=1e-9)
     # the fingers close across the socket's 9 cm width (its y axis) in both
     for pose, at in ((down, lying), (onto, upright)):
         assert abs(pose.matrix[:, 1] @ at.matrix[:, 1]) == pytest.approx(1.0)
-    # and both convert: picked up lying, put down upright on M1's tray
+    # and both convert: picked up lying by KL, put down upright on the right table by KR
     for step in (
         Step(State("table_left", "lying", "left_table"), State("KL", "top", "left_table"), 0, 1),
-        Step(State("KL", "top", "left_exchange"), State("M1", "upright", "left_exchange"), 0, 1),
+        Step(
+            State("KR", "top", "right_table"), State("table_right", "upright", "right_table"), 0, 1
+        ),
     ):
         conv = convert_step(scene, "socket", step)
         assert conv.ok, conv.reason
@@ -465,9 +468,12 @@ def test_a_mobile_manipulator_moves_its_base_and_arm() -> None:
 #     wrist too close to its base (the elbow at its limit); the cylinder's side grasp points
 #     towards its top, so an upright cylinder can neither be put down with it nor carried with
 #     it to just above the table (the hand would come from under the table top).
+#   assembly: the upright socket stands with its groove towards KR (as on its goal, ready for
+#     the peg), so its fixed top grasp comes from the far side of a tray at right_exchange;
+#     the kinematic plan has M1 carry it lying instead.
 # The kinematic plans go around them (test_kinematic_plans_of_the_bundled_scenarios_...).
 KNOWN_FAILURES: dict[str, set[str]] = {
-    "assembly": set(),
+    "assembly": {"socket: M1/upright@right_exchange -> KR/top@right_exchange"},
     "assembly_chain": {
         "box3: arm2/side@hand23 -> arm3/top@hand23",
         "box3: arm4/side@hand45 -> arm5/top@hand45",

@@ -31,6 +31,7 @@ from mhandling.sim.physics import (
 from mhandling.sim.run import run_scenario
 from mhandling.sim.scene import GRIPPER_OPEN, Scene, build_scene, geom_entity
 from tests.test_bad_input import expect_error, run, write_yaml
+from tests.test_delivery import assert_ready_to_insert
 from tests.test_run import _one_object
 
 DT = 0.02
@@ -389,6 +390,11 @@ def test_the_physics_mode_delivers_every_object(name: str) -> None:
         executed = [(h["object"], h["end"] is None) for h in occ["executed"]]
         assert executed == planned, ee
     assert report["executed_makespan"] > report["planned_makespan"] > 0.0
+
+
+def test_the_physics_run_leaves_the_peg_ready_to_insert_into_the_socket() -> None:
+    # the final poses in dynamics, after the parts have settled on the table
+    assert_ready_to_insert(_physics_run("assembly"))
 
 
 def _in_object_frame(conv: StepConversion, ee: str) -> Pose:
