@@ -14,6 +14,7 @@ geoms                          contype                    conaffinity
 =============================  =========================  ==================================
 moving (arm, gripper)          own bits ``| B1``          own bits (``| B2`` unless skipped)
 carried (a held object)        ``B1 | B2``                0
+taken (the object to grasp)    ``B2``                     0
 environment that could meet    0                          ``B1``
   a moving or carried geom
 every other geom (ignored)     0                          0
@@ -23,7 +24,10 @@ So environment pairs never collide; a moving geom meets every environment geom i
 before, and other moving geoms through their own bits (self-collision, where MuJoCo's
 parent-child filter and ``<exclude>`` pairs still apply); a carried geom meets the environment
 and the moving geoms except the *skipped* ones (the gripper that holds it), and never another
-carried geom. ``B2`` is only needed with a carried set. When the model has no spare bits, or an
+carried geom. A *taken* geom (the object an arm goes to grasp) meets only the moving geoms
+that are not skipped: the arm's links collide with it, its gripper (fingers, pads, palm,
+mount) may touch it. ``B2`` is only needed with a carried or taken set. When the model has no
+spare bits, or an
 explicit ``<pair>`` joins geoms the masks cannot silence, :attr:`FocusedModel.needs_filter`
 says so and :meth:`FocusedModel.relevant` sorts the contacts in Python instead.
 
@@ -38,13 +42,15 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-#: geom classes of a :class:`FocusedModel`
-NONE, ENV, MOVING, SKIPPED, CARRIED = 0, 1, 2, 3, 4
+#: geom classes of a :class:`FocusedModel` (the moving ones, and a held object, from MOVING up)
+NONE, ENV, TAKEN, MOVING, SKIPPED, CARRIED = 0, 1, 2, 3, 4, 5
 
 # which pairs of classes are reported (symmetric): moving with moving, environment, carried;
-# carried with environment and with the moving geoms that are not skipped
-_RELEVANT = np.zeros((5, 5), dtype=bool)
+# carried with environment and with the moving geoms that are not skipped; taken with the
+# moving geoms that are not skipped
+_RELEVANT = np.zeros((6, 6), dtype=bool)
 for _a, _b in (
+    (TAKEN, MOVING),
     (MOVING, MOVING),
     (MOVING, SKIPPED),
     (SKIPPED, SKIPPED),
@@ -62,8 +68,8 @@ class FocusedModel:
 
     Attributes:
         model: The rewritten copy (same bodies, joints and geoms as the original).
-        classes: The class of every geom (:data:`NONE`, :data:`ENV`, :data:`MOVING`,
-            :data:`SKIPPED`, :data:`CARRIED`), shape ``(ngeom,)``.
+        classes: The class of every geom (:data:`NONE`, :data:`ENV`, :data:`TAKEN`,
+            :data:`MOVING`, :data:`SKIPPED`, :data:`CARRIED`), shape ``(ngeom,)``.
         needs_filter: The copy may still report irrelevant contacts; pass them through
             :meth:`relevant`.
     """
@@ -130,6 +136,7 @@ def focus_model(
     *,
     carried: np.ndarray | None = None,
     skipped: np.ndarray | None = None,
+    taken: np.ndarray | None = None,
     ignored: np.ndarray | None = None,
 ) -> FocusedModel:
     """A copy of ``model`` whose collisions only involve the ``moving`` and ``carried`` geoms.
@@ -140,8 +147,10 @@ def focus_model(
             not collide are left out whatever the mask says.
         carried: Geoms carried along (a held object): checked against the environment and the
             moving geoms except the ``skipped`` ones.
-        skipped: Moving geoms a carried geom may touch (the gripper holding it).
-        ignored: Environment geoms that never count (objects about to be grasped, say).
+        skipped: Moving geoms a carried or taken geom may touch (the gripper).
+        taken: Environment geoms that only the moving geoms outside ``skipped`` collide with
+            (the object the arm goes to grasp: its links must not touch it, its gripper may).
+        ignored: Environment geoms that never count.
 
     Returns:
         The rewritten copy and the geom classes (see the module text).
@@ -154,16 +163,20 @@ def focus_model(
     skipped_m = (none if skipped is None else np.asarray(skipped, dtype=bool)) & moving_m
     ignored_m = (none if ignored is None else np.asarray(ignored, dtype=bool)) & collides
     ignored_m &= ~moving_m & ~carried_m
-    env = collides & ~moving_m & ~carried_m & ~ignored_m
+    taken_m = (none if taken is None else np.asarray(taken, dtype=bool)) & collides
+    taken_m &= ~moving_m & ~carried_m & ~ignored_m
+    env = collides & ~moving_m & ~carried_m & ~ignored_m & ~taken_m
 
     classes = np.full(n, NONE, dtype=np.int8)
     classes[env] = ENV
+    classes[taken_m] = TAKEN
     classes[moving_m] = MOVING
     classes[skipped_m] = SKIPPED
     classes[carried_m] = CARRIED
 
     with_carried = bool(carried_m.any())
-    needed = 2 if with_carried else 1
+    with_taken = bool(taken_m.any())
+    needed = 2 if with_carried or with_taken else 1
     bits = spare_bits(model, needed)
     focused = copy.deepcopy(model)
     focused.geom_contype[ignored_m] = 0
@@ -183,9 +196,12 @@ def focus_model(
     focused.geom_contype[moving_m] |= b1
     focused.geom_contype[env] = 0
     focused.geom_conaffinity[env] = np.where(meets[env], b1, 0)
-    if with_carried:
+    if with_carried or with_taken:
         b2 = bits[1]
         focused.geom_conaffinity[moving_m & ~skipped_m] |= b2
         focused.geom_contype[carried_m] = b1 | b2
         focused.geom_conaffinity[carried_m] = 0
+        # a taken geom meets the links it could meet before, and nothing else
+        focused.geom_contype[taken_m] = np.where(meets[taken_m], b2, 0)
+        focused.geom_conaffinity[taken_m] = 0
     return FocusedModel(focused, classes, needs_filter)

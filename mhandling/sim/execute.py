@@ -124,6 +124,7 @@ from mhandling.sim.motion import (
     OccupancyGrid,
     Trajectory,
     base_footprint,
+    gripper_geoms,
     plan_arm,
     plan_base,
     time_parameterize,
@@ -533,6 +534,7 @@ class Executor:
         self.replans: list[Replan] = []
         self.actions: list[ExecutedAction] = []
         self.collisions: dict[tuple[str, str], str] = {}
+        self.grippers: dict[str, np.ndarray] = {}  #: per arm, the mask of its gripper's geoms
         self.plan: Plan | None = None
         entries = {o.name: o for o in scene.scenario.objects}
         for obj in scene.objects:
@@ -800,7 +802,7 @@ class Executor:
             rows = [(int(con.geom[i, 0]), int(con.geom[i, 1]), float(con.dist[i])) for i in deep]
         for g1, g2, dist in rows:
             ea, eb = geom_entity(model, g1), geom_entity(model, g2)
-            if ea == eb or not self._counts(ea, eb, busy, ee_names, obj_names):
+            if ea == eb or not self._counts(ea, eb, busy, ee_names, obj_names, (g1, g2)):
                 continue
             ga = model.geom(g1).name or f"geom{g1}"
             gb = model.geom(g2).name or f"geom{g2}"
@@ -812,19 +814,37 @@ class Executor:
                 self._say(f"collision {self.collisions[pair]}")
 
     def _counts(
-        self, ea: str, eb: str, busy: dict[str, str], ee_names: set[str], obj_names: set[str]
+        self,
+        ea: str,
+        eb: str,
+        busy: dict[str, str],
+        ee_names: set[str],
+        obj_names: set[str],
+        geoms: tuple[int, int],
     ) -> bool:
-        """Whether a contact between entities ``ea`` and ``eb`` is a collision."""
+        """Whether a contact between entities ``ea`` and ``eb`` (geoms ``geoms``, in that
+        order) is a collision."""
         if ea in ee_names and eb in ee_names:
             return True
         holder = self.world.holder_of
-        for e, o in ((ea, eb), (eb, ea)):
+        for (e, o), g in zip(((ea, eb), (eb, ea)), geoms, strict=True):
             if e in ee_names and o in obj_names:
-                return not (holder(o) == e or busy.get(e) == o)
+                handles = holder(o) == e or busy.get(e) == o
+                if not self.scene.end_effectors[e].active:  # a table, tray or pallet
+                    return not handles
+                # an arm: only its gripper may touch what it holds or goes to take
+                return not (handles and bool(self._gripper_geoms(e)[g]))
         if ea in obj_names and eb in obj_names:
             active = self.scene.end_effectors
             return any((h := holder(o)) is not None and active[h].active for o in (ea, eb))
         return False
+
+    def _gripper_geoms(self, ee: str) -> np.ndarray:
+        """Mask of the geoms of active end-effector ``ee``'s gripper (cached)."""
+        mask = self.grippers.get(ee)
+        if mask is None:
+            mask = self.grippers[ee] = gripper_geoms(self.scene.model, ee)
+        return mask
 
     # ---- steps and actions
 
@@ -1112,7 +1132,7 @@ class Executor:
                 q1,
                 q_start=q0,
                 held_object=a.object if holds else None,
-                ignore_objects=() if holds else (a.object,),
+                take_object=None if holds else a.object,
                 seed=self.seed,
             )
             path = JointPath(joints, path.waypoints)

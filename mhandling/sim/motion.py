@@ -6,10 +6,13 @@ an occupancy grid, and time parameterisation.
   stands in a given ``MjData`` (other robots, furniture, objects), plus self-collision (MuJoCo's
   parent-child filter and the model's ``<exclude>`` pairs apply). A held object moves with the
   gripper by the transform it has at the start and is checked against the environment and the
-  arm, not against the gripper holding it. The check runs on a private, bitmask-filtered copy
-  of the model (:func:`mhandling.sim.collision.focus_model`) compiled without the scene's
-  visual geoms (:func:`collision_model`), so the narrow phase only computes contacts of the
-  arm: 7 to 16 µs per configuration on the bundled factories, one core.
+  arm, not against the gripper holding it. The object the arm goes to take is an obstacle to
+  its links like any other object, but not to its gripper (the geoms under
+  ``E/gripper/gripper_base``: mount, palm, fingers, pads), which must reach around it. The
+  check runs on a private, bitmask-filtered copy of the model
+  (:func:`mhandling.sim.collision.focus_model`) compiled without the scene's visual geoms
+  (:func:`collision_model`), so the narrow phase only computes contacts of the arm: 7 to 16 µs
+  per configuration on the bundled factories, one core.
 * :func:`plan_arm` plans in the arm's seven joint angles with OMPL (RRT-Connect by default, or
   RRT*), simplifies with OMPL's simplifier, then shortcuts and re-checks every segment as a
   whole by conservative advancement (:meth:`ArmValidity.segment_valid`): OMPL's motion check
@@ -310,6 +313,22 @@ def _entity_bodies(model: mujoco.MjModel, entity: str) -> np.ndarray:
     return out
 
 
+def _gripper_root(model: mujoco.MjModel, ee: str) -> int:
+    """The body of arm ``ee``'s gripper (``E/gripper/gripper_base``), or its last link's when
+    the model has no gripper."""
+    gripper = _body_id(model, f"{names.gripper_prefix(ee)}gripper_base")
+    if gripper >= 0:
+        return gripper
+    return int(model.jnt_bodyid[model.joint(names.arm_joints(ee)[-1]).id])
+
+
+def gripper_geoms(model: mujoco.MjModel, ee: str) -> np.ndarray:
+    """Boolean mask over the geoms of arm ``ee``'s gripper (mount, palm, fingers, pads: the
+    subtree of ``E/gripper/gripper_base``), the only geoms of an arm that may touch the object
+    it goes to take."""
+    return subtree_mask(model, _gripper_root(model, ee))[model.geom_bodyid]
+
+
 class ArmValidity:
     """Collision check of one arm of a scene at joint angles ``q`` (see the module text).
 
@@ -332,7 +351,10 @@ class ArmValidity:
         held_object: An object held by the gripper: its bodies (``O/...``) move with the
             gripper body by their relative pose in ``data``, and are checked against everything
             but the gripper.
-        ignore_objects: Objects that never count as obstacles (those about to be grasped, say).
+        take_object: The object the arm goes to grasp: its gripper's geoms may touch it, its
+            links may not.
+        ignore_objects: Objects that are no obstacle to any geom of the arm (for measurements
+            of the planner alone; a run passes the object it takes as ``take_object``).
         penetration: Contacts deeper than this [m] are collisions.
         margin: Distance [m] up to which :meth:`segment_valid` measures clearances; a larger
             one allows longer steps far from obstacles and costs more contacts per check.
@@ -348,6 +370,7 @@ class ArmValidity:
         ee: str,
         *,
         held_object: str | None = None,
+        take_object: str | None = None,
         ignore_objects: Sequence[str] = (),
         penetration: float = PENETRATION,
         margin: float = SEGMENT_MARGIN,
@@ -379,11 +402,8 @@ class ArmValidity:
         self.upper: np.ndarray = ranges[:, 1].copy()
 
         moving_bodies = subtree_mask(model, int(model.jnt_bodyid[ids[0]]))
-        gripper = _body_id(model, f"{names.gripper_prefix(ee)}gripper_base")
-        if gripper < 0:
-            gripper = int(model.jnt_bodyid[ids[-1]])
-        self._gripper = gripper
-        gripper_bodies = subtree_mask(model, gripper)
+        self._gripper = _gripper_root(model, ee)
+        gripper_bodies = subtree_mask(model, self._gripper)
 
         carried_bodies = np.zeros(model.nbody, dtype=bool)
         self._held_body = -1
@@ -413,6 +433,11 @@ class ArmValidity:
             if not bodies.any():
                 raise MotionError(ee, f"unknown object {obj!r} to ignore")
             ignored_bodies |= bodies
+        taken_bodies = np.zeros(model.nbody, dtype=bool)
+        if take_object is not None:
+            taken_bodies = _entity_bodies(model, take_object)
+            if not taken_bodies.any():
+                raise MotionError(ee, f"unknown object {take_object!r} to take")
 
         gb = model.geom_bodyid
         #: the filtered copy and the class of each geom
@@ -421,6 +446,7 @@ class ArmValidity:
             moving_bodies[gb],
             carried=carried_bodies[gb],
             skipped=gripper_bodies[gb],
+            taken=taken_bodies[gb],
             ignored=ignored_bodies[gb],
         )
         self.model = self.focused.model
@@ -759,6 +785,7 @@ def plan_arm(
     timeout: float = 1.0,
     seed: int = 0,
     held_object: str | None = None,
+    take_object: str | None = None,
     ignore_objects: Sequence[str] = (),
     resolution: float = 0.01,
     validity: ArmValidity | None = None,
@@ -790,11 +817,14 @@ def plan_arm(
         seed: Seed of OMPL's random numbers (the same query gives the same path with
             RRT-Connect; RRT*'s result depends on how many iterations its time allows).
         held_object: An object the gripper holds (see :class:`ArmValidity`).
-        ignore_objects: Objects that are not obstacles.
+        take_object: The object the arm goes to grasp: no obstacle to its gripper, an
+            obstacle to its links (see :class:`ArmValidity`).
+        ignore_objects: Objects that are no obstacle to any geom of the arm.
         resolution: OMPL's state validity checking resolution, as a fraction of the joint
             space's largest extent (0.01: about 0.14 rad for the LWR's limits).
         validity: A checker built before (for many queries in the same situation); it must be
-            for ``ee``; ``held_object`` and ``ignore_objects`` are then not used.
+            for ``ee``; ``held_object``, ``take_object`` and ``ignore_objects`` are then not
+            used.
         verify_step: ``None`` to check the returned segments by conservative advancement, or
             a joint step [rad] to check configurations along them every ``verify_step``.
         simplify: OMPL's simplification: ``"reduce"`` (``PathSimplifier.reduceVertices`` and
@@ -813,7 +843,12 @@ def plan_arm(
         raise MotionError(ee, f"unknown planner {planner!r} (known: {', '.join(PLANNERS)})")
     if validity is None:
         validity = ArmValidity(
-            scene, data, ee, held_object=held_object, ignore_objects=ignore_objects
+            scene,
+            data,
+            ee,
+            held_object=held_object,
+            take_object=take_object,
+            ignore_objects=ignore_objects,
         )
     elif validity.ee != ee:
         raise MotionError(ee, f"the validity checker given is for {validity.ee}")
