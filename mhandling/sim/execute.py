@@ -20,7 +20,8 @@ actuators.
   for the step it leads to: for the approach of a transfer, that end-effector's configuration
   at the transfer; for a loaded move of its own, its configuration at the displacement's
   target workspace. An arm plans with :func:`~mhandling.sim.motion.plan_arm` from where it is
-  (an object it holds is checked with it; the object it goes to take is no obstacle), a
+  (an object it holds is checked with it; the object it goes to take is no obstacle to its
+  gripper, and one to its links), a
   mobile robot with :func:`~mhandling.sim.motion.plan_base`, anything else (a conveyor's
   pallet) goes straight; the path is timed with
   :func:`~mhandling.sim.motion.time_parameterize`. Motions are planned against the scene as
@@ -54,9 +55,11 @@ actuators.
 * At every control step the joints are set along their trajectories, ``mj_forward`` runs,
   and contacts deeper than :data:`PENETRATION` are recorded as collisions when they are
   between two different end-effectors, between an end-effector and an object it neither holds
-  nor is handling in its current action, or between an object held by an arm and another
-  object. Resting objects against their holder and held objects against their holder are not
-  collisions.
+  nor is handling in its current action, between an arm's links (any geom outside its gripper,
+  :func:`~mhandling.sim.motion.gripper_geoms`) and any object, even the one it holds or takes,
+  or between an object held by an arm and another object. Resting objects against their
+  passive holder (table, tray, pallet), and an arm's gripper (mount, palm, fingers, pads)
+  against the object it holds or is handling, are not collisions.
 
 Idle mobile robots give way (a choice the paper leaves open: the planner's workspaces have no
 capacity for standing robots, so a mobile robot that has done its work stays where it is, and

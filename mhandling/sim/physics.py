@@ -34,8 +34,10 @@ few calls, as it drives its kinematic world:
   of the object again, its gripper and that object do not collide (one contact bit per arm:
   every colliding geom gets all bits, the object loses the arm's, the gripper keeps only its
   own). That is the motion planner's premise: the object an arm goes to take is no obstacle
-  to it (:mod:`mhandling.sim.execute`), and the straight joint-space approach may brush it;
-  pushed by the passing fingers, a 0.3 kg cylinder would be knocked out of its grasp.
+  to its gripper (its links collide with it as with any object, and the executor reports
+  it when they touch, :mod:`mhandling.sim.execute`), and the straight joint-space approach
+  may brush it; pushed by the passing fingers, a 0.3 kg cylinder would be knocked out of its
+  grasp.
 * :meth:`PhysicsWorld.attach` (the executor's call when an object changes holder) grasps
   with an arm (:meth:`PhysicsWorld.grasp`) and puts down on a passive holder
   (:meth:`PhysicsWorld.release`); :meth:`PhysicsWorld.check_grasp` tells beforehand whether
