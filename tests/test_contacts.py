@@ -61,6 +61,15 @@ def _object_at(scene: Scene, data: mujoco.MjData, obj: str, where: str) -> None:
     mujoco.mj_forward(scene.model, data)
 
 
+def _kl_at_mid_with_object_at_link() -> tuple[Scene, mujoco.MjData]:
+    """The scene's home with KL at Q_MID and OBJ inside its link 4."""
+    scene = _scene()
+    data = scene.data_at_home()
+    _arm_at(scene, data, Q_MID)
+    _object_at(scene, data, OBJ, "link")
+    return scene, data
+
+
 def test_the_gripper_mask_holds_the_gripper_and_no_link() -> None:
     model = _scene().model
     mask = gripper_geoms(model, ARM)
@@ -74,10 +83,7 @@ def test_the_gripper_mask_holds_the_gripper_and_no_link() -> None:
 
 
 def test_the_object_to_take_is_an_obstacle_to_the_links_only() -> None:
-    scene = _scene()
-    data = scene.data_at_home()
-    _arm_at(scene, data, Q_MID)
-    _object_at(scene, data, OBJ, "link")
+    scene, data = _kl_at_mid_with_object_at_link()
     taking = ArmValidity(scene, data, ARM, take_object=OBJ)
     blind = ArmValidity(scene, data, ARM, ignore_objects=(OBJ,))
     assert blind.is_valid(Q_MID)
@@ -98,10 +104,7 @@ def test_the_object_to_take_is_an_obstacle_to_the_links_only() -> None:
 def test_a_path_does_not_sweep_a_link_through_the_object_to_take() -> None:
     # the object floats where link 4 passes halfway between Q_A and Q_B: ignored by the whole
     # arm the straight segment is taken; to be taken by the gripper, the links go around it
-    scene = _scene()
-    data = scene.data_at_home()
-    _arm_at(scene, data, Q_MID)
-    _object_at(scene, data, OBJ, "link")
+    scene, data = _kl_at_mid_with_object_at_link()
     taking = ArmValidity(scene, data, ARM, take_object=OBJ)
     assert taking.is_valid(Q_A) and taking.is_valid(Q_B)
     assert not taking.segment_valid(Q_A, Q_B)
