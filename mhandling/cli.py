@@ -170,35 +170,29 @@ def plan(
     loaded = load_input(input)
     domain = loaded.domain
     t0 = time.perf_counter()
+    status = f"planning with {planner}, order {order}"
     if kinematics:
-        from mhandling.sim.cartesian import make_checker
-        from mhandling.sim.scene import build_scene
+        status = "building the scene and checking arcs with inverse kinematics"
+    with console.status(status):
+        checker = None
+        if kinematics:
+            from mhandling.sim.cartesian import make_checker
+            from mhandling.sim.scene import build_scene
 
-        with console.status("building the scene and checking arcs with inverse kinematics"):
             checker = make_checker(build_scene(_scenario_of(input)))
-            result = solve(
-                domain,
-                planner,
-                order,
-                timing=timing,
-                time_limit=time_limit,
-                workers=workers,
-                checker=checker,
-                backend=backend,
-            )
+        result = solve(
+            domain,
+            planner,
+            order,
+            timing=timing,
+            time_limit=time_limit,
+            workers=workers,
+            checker=checker,
+            backend=backend,
+        )
+    if checker is not None:
         for rejection in checker.rejections:
             console.print(str(rejection), highlight=False, markup=False, soft_wrap=True)
-    else:
-        with console.status(f"planning with {planner}, order {order}"):
-            result = solve(
-                domain,
-                planner,
-                order,
-                timing=timing,
-                time_limit=time_limit,
-                workers=workers,
-                backend=backend,
-            )
     seconds = time.perf_counter() - t0
     how = planner if planner == "cpsat" else f"{planner}, order {order}"
     table = Table(title=f"{domain.scenario}: planner {how}, makespan {result.makespan:.3f} s")
@@ -709,14 +703,13 @@ def evaluate(
     """Evaluate a policy: makespan mean and spread, success rate, invalid-action rate,
     decisions per second (see mhandling.baselines.evaluate). With --table, the result
     replaces (or adds) its row in a comparison made by `mhandling compare`."""
-    from mhandling.baselines.compare import add_evaluation
-    from mhandling.baselines.errors import RunError
+    from mhandling.baselines.compare import add_evaluation, check_comparison
     from mhandling.baselines.evaluate import evaluate as evaluate_policy
     from mhandling.baselines.policies import NAMED_POLICIES, find_saved
 
     name = policy if policy in NAMED_POLICIES else find_saved(policy).algo
-    if table is not None and not (table / "comparison.csv").is_file():
-        raise RunError(f"{table}: no comparison.csv here (make one with mhandling compare)")
+    if table is not None:
+        check_comparison(table)  # before the evaluation, which may take minutes
     result = evaluate_policy(policy, env, episodes=episodes, seed=seed, mode=mode)
     if json_out is not None:
         _write(json_out, result.write)

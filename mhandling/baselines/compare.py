@@ -224,6 +224,12 @@ def _write_cells(table: Sequence[dict[str, str]], out: Path) -> None:
     (out / "comparison.md").write_text("\n".join(lines) + "\n")
 
 
+def check_comparison(out: str | Path) -> None:
+    """Raise :class:`RunError` unless ``out`` holds a comparison (its ``comparison.csv``)."""
+    if not (Path(out) / "comparison.csv").is_file():
+        raise RunError(f"{out}: no comparison.csv here (make one with mhandling compare)")
+
+
 def add_evaluation(out: str | Path, policy: str, ev: Evaluation) -> dict[str, str]:
     """Put ``ev`` (of ``policy``: a name such as ``maskable_ppo``) into the comparison in
     ``out`` (``comparison.csv`` and ``.md``, ``evaluations/<Env>/<policy>[-<mode>].json``),
@@ -231,13 +237,12 @@ def add_evaluation(out: str | Path, policy: str, ev: Evaluation) -> dict[str, st
     environment's rows; its ratio is to the table's expert of the same environment and mode.
     The plot is left as it is (it shows the abstract mode only). Return the row's cells."""
     out = Path(out)
-    if not (out / "comparison.csv").is_file():
-        raise RunError(f"{out}: no comparison.csv here (make one with mhandling compare)")
+    check_comparison(out)
     env = env_key(ev.env)
     folder = out / "evaluations" / env
     folder.mkdir(parents=True, exist_ok=True)
     ev.write(folder / f"{policy}{'' if ev.mode == 'abstract' else '-' + ev.mode}.json")
-    table = [r for r in read_table(out / "comparison.csv")]
+    table = read_table(out / "comparison.csv")
     key = (env, policy, ev.mode)
     expert = ev.makespan_mean if policy == "expert" else None
     for r in table:
