@@ -47,8 +47,9 @@ motion planning uses too.
 Other ways were rejected. Pairwise :func:`mujoco.mj_geomDistance` costs one Python call per
 pair, about a microsecond each, and an arm meets tens of geoms. Calling
 :func:`mujoco.mj_forward` also runs the dynamics, which makes it two to three times slower.
-Rewriting the bodies' aggregate bitmasks (``body_contype``) as well gained nothing measurable
-and changed a few results, so it is not done.
+The copy's per-body aggregates (``body_contype``, ``body_conaffinity``, ``body_margin``) are
+derived again from the rewritten geoms (:func:`mhandling.sim.collision.set_collision_fields`):
+MuJoCo 4.1 prunes body pairs on them, and stale ones silently drop contacts.
 
 The targets (reported, not enforced): a factory with two arms and two mobile robots steps in
 under :data:`TARGET_STEP_US`, and one arm check takes under :data:`TARGET_CHECK_US`.

@@ -130,6 +130,55 @@ def geom_label(model: mujoco.MjModel, geom: int) -> str:
     return f"{body or 'world'}#{geom}"
 
 
+def set_collision_fields(
+    model: mujoco.MjModel,
+    geoms: np.ndarray | slice | None = None,
+    *,
+    contype: np.ndarray | int | None = None,
+    conaffinity: np.ndarray | int | None = None,
+    margin: np.ndarray | float | None = None,
+) -> None:
+    """Write the collision fields of ``geoms`` of a compiled model and keep it consistent.
+
+    MuJoCo's compiler derives per-body values from the geoms: ``body_contype`` and
+    ``body_conaffinity`` (the OR over a body's geoms) and ``body_margin`` (the largest
+    ``margin + gap`` of its geoms). Its collision pipeline prunes whole body pairs on them
+    before it looks at a geom (MuJoCo 4.1 does; 4.0 happened not to for these models), so a
+    geom field changed without them is silently ignored: contacts go missing. This is the one
+    place in the package that changes those fields of a compiled model.
+
+    Args:
+        model: The compiled model, changed in place.
+        geoms: The geoms to write (index array, boolean mask or slice; ``None``: all).
+        contype: New ``geom_contype`` of those geoms (one value or one per geom).
+        conaffinity: New ``geom_conaffinity`` of those geoms.
+        margin: New ``geom_margin`` [m] of those geoms.
+    """
+    where = slice(None) if geoms is None else geoms
+    if contype is not None:
+        model.geom_contype[where] = contype
+    if conaffinity is not None:
+        model.geom_conaffinity[where] = conaffinity
+    if margin is not None:
+        model.geom_margin[where] = margin
+    derive_body_collision(model)
+
+
+def derive_body_collision(model: mujoco.MjModel) -> None:
+    """Recompute ``body_contype``, ``body_conaffinity`` and ``body_margin`` from the geoms, as
+    MuJoCo's compiler does (see :func:`set_collision_fields`)."""
+    body = model.geom_bodyid
+    contype = np.zeros(model.nbody, dtype=model.body_contype.dtype)
+    conaffinity = np.zeros(model.nbody, dtype=model.body_conaffinity.dtype)
+    margin = np.zeros(model.nbody, dtype=float)
+    np.bitwise_or.at(contype, body, model.geom_contype)
+    np.bitwise_or.at(conaffinity, body, model.geom_conaffinity)
+    np.maximum.at(margin, body, model.geom_margin + model.geom_gap)
+    model.body_contype[:] = contype
+    model.body_conaffinity[:] = conaffinity
+    model.body_margin[:] = margin
+
+
 def focus_model(
     model: mujoco.MjModel,
     moving: np.ndarray,
@@ -179,29 +228,33 @@ def focus_model(
     needed = 2 if with_carried or with_taken else 1
     bits = spare_bits(model, needed)
     focused = copy.deepcopy(model)
-    focused.geom_contype[ignored_m] = 0
-    focused.geom_conaffinity[ignored_m] = 0
+    contype = model.geom_contype.copy()
+    conaffinity = model.geom_conaffinity.copy()
+    contype[ignored_m] = 0
+    conaffinity[ignored_m] = 0
     if len(bits) < needed:  # no room for the masks: the whole model, sorted in Python
+        set_collision_fields(focused, contype=contype, conaffinity=conaffinity)
         return FocusedModel(focused, classes, True)
     needs_filter = has_env_pairs(model, moving_m | carried_m)
     b1 = bits[0]
-    contype, conaffinity = model.geom_contype, model.geom_conaffinity
-    ct = int(np.bitwise_or.reduce(contype[moving_m], initial=0))
-    ca = int(np.bitwise_or.reduce(conaffinity[moving_m], initial=0))
-    meets = ((contype & ca) | (conaffinity & ct)) != 0
+    own_ct, own_ca = model.geom_contype, model.geom_conaffinity
+    ct = int(np.bitwise_or.reduce(own_ct[moving_m], initial=0))
+    ca = int(np.bitwise_or.reduce(own_ca[moving_m], initial=0))
+    meets = ((own_ct & ca) | (own_ca & ct)) != 0
     if with_carried:  # a carried geom meets whatever its own bits met before
-        hct = int(np.bitwise_or.reduce(contype[carried_m], initial=0))
-        hca = int(np.bitwise_or.reduce(conaffinity[carried_m], initial=0))
-        meets |= ((contype & hca) | (conaffinity & hct)) != 0
-    focused.geom_contype[moving_m] |= b1
-    focused.geom_contype[env] = 0
-    focused.geom_conaffinity[env] = np.where(meets[env], b1, 0)
+        hct = int(np.bitwise_or.reduce(own_ct[carried_m], initial=0))
+        hca = int(np.bitwise_or.reduce(own_ca[carried_m], initial=0))
+        meets |= ((own_ct & hca) | (own_ca & hct)) != 0
+    contype[moving_m] |= b1
+    contype[env] = 0
+    conaffinity[env] = np.where(meets[env], b1, 0)
     if with_carried or with_taken:
         b2 = bits[1]
-        focused.geom_conaffinity[moving_m & ~skipped_m] |= b2
-        focused.geom_contype[carried_m] = b1 | b2
-        focused.geom_conaffinity[carried_m] = 0
+        conaffinity[moving_m & ~skipped_m] |= b2
+        contype[carried_m] = b1 | b2
+        conaffinity[carried_m] = 0
         # a taken geom meets the links it could meet before, and nothing else
-        focused.geom_contype[taken_m] = np.where(meets[taken_m], b2, 0)
-        focused.geom_conaffinity[taken_m] = 0
+        contype[taken_m] = np.where(meets[taken_m], b2, 0)
+        conaffinity[taken_m] = 0
+    set_collision_fields(focused, contype=contype, conaffinity=conaffinity)
     return FocusedModel(focused, classes, needs_filter)

@@ -59,7 +59,14 @@ from rich.table import Table
 
 from mhandling.errors import MhandlingError
 from mhandling.sim import names
-from mhandling.sim.collision import MOVING, FocusedModel, focus_model, geom_label, subtree_mask
+from mhandling.sim.collision import (
+    MOVING,
+    FocusedModel,
+    focus_model,
+    geom_label,
+    set_collision_fields,
+    subtree_mask,
+)
 from mhandling.sim.ik import PENETRATION
 from mhandling.sim.scene import Scene, geom_entity
 
@@ -455,9 +462,10 @@ class ArmValidity:
         # the copy with margins on the arm's (and the held object's) geoms, for clearances
         classes = self.focused.classes
         self._near_model = copy.deepcopy(self.model)
-        self._near_model.geom_margin[classes >= MOVING] = self.margin
-        # the midphase's bounding volumes were made at compile time without these margins:
-        # it would drop the pairs that are near but apart
+        set_collision_fields(self._near_model, classes >= MOVING, margin=self.margin)
+        # the midphase's bounding volumes were made at compile time without these margins
+        # (only their bodies' margins widen them): it stays off, so that no pair that is near
+        # but apart can be dropped
         self._near_model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_MIDPHASE
         self._near_data = self._private_data(self._near_model, data)
 

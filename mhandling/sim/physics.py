@@ -94,6 +94,7 @@ import numpy as np
 
 from mhandling.sim import names
 from mhandling.sim.cartesian import Pose
+from mhandling.sim.collision import set_collision_fields
 from mhandling.sim.motion import MotionError
 from mhandling.sim.scene import GRIPPER_OPEN, Scene
 from mhandling.sim.world import Holder, KinematicWorld
@@ -208,8 +209,9 @@ class PhysicsWorld(KinematicWorld):
         self._arm_bit = {e: 1 << (k + 1) for k, e in enumerate(arms)}
         self._all_bits = (1 << (len(arms) + 1)) - 1
         self._colliding = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
-        model.geom_contype[self._colliding] = self._all_bits
-        model.geom_conaffinity[self._colliding] = self._all_bits
+        set_collision_fields(
+            model, self._colliding, contype=self._all_bits, conaffinity=self._all_bits
+        )
         self._gripper_geoms = {e: self._geoms_under(names.gripper_prefix(e)) for e in arms}
         self._object_geoms = {
             o: self._geoms_of_body(model.body(info.body).id) for o, info in scene.objects.items()
@@ -438,12 +440,11 @@ class PhysicsWorld(KinematicWorld):
             self._touch(obj)
         self._untouched[obj] = ee
         bit = self._arm_bit[ee]
-        model = self.model
-        model.geom_contype[self._object_geoms[obj]] = self._all_bits & ~bit
-        model.geom_conaffinity[self._object_geoms[obj]] = self._all_bits & ~bit
-        grippers = self._gripper_geoms[ee]
-        model.geom_contype[grippers] = bit
-        model.geom_conaffinity[grippers] = bit
+        others = self._all_bits & ~bit
+        set_collision_fields(
+            self.model, self._object_geoms[obj], contype=others, conaffinity=others
+        )
+        set_collision_fields(self.model, self._gripper_geoms[ee], contype=bit, conaffinity=bit)
 
     def release(self, obj: str, ee: str, pose: Pose) -> None:
         """Put ``obj`` down on passive holder ``ee`` at ``pose`` (see the module docstring):
@@ -522,12 +523,14 @@ class PhysicsWorld(KinematicWorld):
         """End the pass-through of ``obj`` (its arm's gripper collides with everything again
         when it passes through no other object)."""
         ee = self._untouched.pop(obj)
-        model = self.model
-        model.geom_contype[self._object_geoms[obj]] = self._all_bits
-        model.geom_conaffinity[self._object_geoms[obj]] = self._all_bits
+        every = self._all_bits
+        set_collision_fields(
+            self.model, self._object_geoms[obj], contype=every, conaffinity=every
+        )
         if ee not in self._untouched.values():
-            model.geom_contype[self._gripper_geoms[ee]] = self._all_bits
-            model.geom_conaffinity[self._gripper_geoms[ee]] = self._all_bits
+            set_collision_fields(
+                self.model, self._gripper_geoms[ee], contype=every, conaffinity=every
+            )
 
     def _geoms_of_body(self, body: int) -> np.ndarray:
         model = self.model
