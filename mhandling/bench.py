@@ -121,9 +121,21 @@ def run_one(
     first, last = _tenths(seconds)
     mean = 1e3 * sum(seconds) / len(seconds) if seconds else math.nan
     return BenchRow(
-        planner, n_arms, n_mobiles, n_objects, len(domain.end_effectors), mean, first, last,
-        total, plan.makespan, len(plan.skipped), not validate_plan(plan, domain), seconds,
-        n_conveyors, cpu,
+        planner,
+        n_arms,
+        n_mobiles,
+        n_objects,
+        len(domain.end_effectors),
+        mean,
+        first,
+        last,
+        total,
+        plan.makespan,
+        len(plan.skipped),
+        not validate_plan(plan, domain),
+        seconds,
+        n_conveyors,
+        cpu,
     )
 
 
@@ -152,21 +164,43 @@ def bench_plan(
 def bench_table(rows: Sequence[BenchRow], seed: int = 0) -> Table:
     """The runs as a rich table (fits 80 columns); mean times above :data:`TARGET_MS` in red."""
     table = Table(
-        title=f"planning on generated line factories (seed {seed})", box=box.SIMPLE_HEAD,
-        pad_edge=False, collapse_padding=True, caption="EEs: end-effectors; times per object in ms",
+        title=f"planning on generated line factories (seed {seed})",
+        box=box.SIMPLE_HEAD,
+        pad_edge=False,
+        collapse_padding=True,
+        caption="EEs: end-effectors; times per object in ms",
     )
     table.add_column("planner", no_wrap=True)
-    for name in ("arms", "mob", "conv", "obj", "EEs", "mean", "first\n10%", "last\n10%",
-                 "total\n\\[s]", "cpu\n\\[s]", "makespan\n\\[s]", "skip"):
+    for name in (
+        "arms",
+        "mob",
+        "conv",
+        "obj",
+        "EEs",
+        "mean",
+        "first\n10%",
+        "last\n10%",
+        "total\n\\[s]",
+        "cpu\n\\[s]",
+        "makespan\n\\[s]",
+        "skip",
+    ):
         table.add_column(name, justify="right", no_wrap=True)
     table.add_column("valid", no_wrap=True)
     for r in rows:
         mean = f"{r.ms_per_object:.2f}"
         table.add_row(
-            r.planner, str(r.arms), str(r.mobiles), str(r.conveyors), str(r.objects),
+            r.planner,
+            str(r.arms),
+            str(r.mobiles),
+            str(r.conveyors),
+            str(r.objects),
             str(r.end_effectors),
             f"[red]{mean}[/red]" if r.ms_per_object > TARGET_MS else mean,
-            f"{r.ms_first:.2f}", f"{r.ms_last:.2f}", f"{r.total_s:.3f}", f"{r.cpu_s:.3f}",
+            f"{r.ms_first:.2f}",
+            f"{r.ms_last:.2f}",
+            f"{r.total_s:.3f}",
+            f"{r.cpu_s:.3f}",
             f"{r.makespan:.1f}",
             f"[yellow]{r.skipped}[/yellow]" if r.skipped else "0",
             "yes" if r.valid else "[red]NO[/red]",
@@ -177,8 +211,10 @@ def bench_table(rows: Sequence[BenchRow], seed: int = 0) -> Table:
 def growth_table(rows: Sequence[BenchRow]) -> Table:
     """Per run, the fit of object ``k``'s planning time against ``k`` (:func:`fit_growth`)."""
     table = Table(
-        title="time of object k against k, the objects already planned", box=box.SIMPLE_HEAD,
-        pad_edge=False, collapse_padding=True,
+        title="time of object k against k, the objects already planned",
+        box=box.SIMPLE_HEAD,
+        pad_edge=False,
+        collapse_padding=True,
         caption="time ~ first + slope k;  time ~ (k + 1) ** p",
     )
     table.add_column("planner", no_wrap=True)
@@ -188,15 +224,23 @@ def growth_table(rows: Sequence[BenchRow]) -> Table:
     for r in rows:
         g = r.growth
         table.add_row(
-            r.planner, f"{r.arms} {r.mobiles} {r.conveyors} {r.objects}", f"{g.intercept_ms:.2f}",
-            f"{g.slope_us:.1f}", f"{g.exponent:.2f}", f"{g.ratio:.2f}",
+            r.planner,
+            f"{r.arms} {r.mobiles} {r.conveyors} {r.objects}",
+            f"{g.intercept_ms:.2f}",
+            f"{g.slope_us:.1f}",
+            f"{g.exponent:.2f}",
+            f"{g.ratio:.2f}",
         )
     return table
 
 
 def profile_plan(
-    n_arms: int = 10, n_mobiles: int = 4, n_objects: int = 100, planner: str = "sipp",
-    seed: int = 0, top: int = 20,
+    n_arms: int = 10,
+    n_mobiles: int = 4,
+    n_objects: int = 100,
+    planner: str = "sipp",
+    seed: int = 0,
+    top: int = 20,
 ) -> str:
     """cProfile of planning one generated factory: the ``top`` functions by own time, as text."""
     domain = line_factory(n_arms, n_mobiles, n_objects, seed)
@@ -213,8 +257,14 @@ def profile_plan(
 
 #: (arms, mobile robots, objects, seed): the fixed set of small factories of ``bench quality``.
 QUALITY_SET: tuple[tuple[int, int, int, int], ...] = (
-    (2, 1, 4, 0), (2, 1, 5, 1), (2, 2, 4, 2), (2, 2, 6, 3),
-    (3, 1, 5, 4), (3, 1, 6, 5), (3, 2, 4, 6), (3, 2, 6, 7),
+    (2, 1, 4, 0),
+    (2, 1, 5, 1),
+    (2, 2, 4, 2),
+    (2, 2, 6, 3),
+    (3, 1, 5, 4),
+    (3, 1, 6, 5),
+    (3, 2, 4, 6),
+    (3, 2, 6, 7),
 )
 #: two factories of that set for a smoke run
 QUICK_QUALITY_SET = QUALITY_SET[:2]
@@ -271,9 +321,20 @@ def quality_one(
     annotate_bound(domain, cpsat)
     valid = all(not validate_plan(p, domain) for p in (fifo, search, cpsat))
     return QualityRow(
-        arms, mobiles, objects, seed, fifo.makespan, t1 - t0, search.makespan, t2 - t1,
-        cpsat.makespan, t3 - t2, info.status, bool(cpsat.extra["optimal"]),
-        float(cpsat.extra["lower_bound"]), valid,
+        arms,
+        mobiles,
+        objects,
+        seed,
+        fifo.makespan,
+        t1 - t0,
+        search.makespan,
+        t2 - t1,
+        cpsat.makespan,
+        t3 - t2,
+        info.status,
+        bool(cpsat.extra["optimal"]),
+        float(cpsat.extra["lower_bound"]),
+        valid,
     )
 
 
@@ -297,28 +358,55 @@ def bench_quality(
 def quality_table(rows: Sequence[QualityRow], search_time: float, cpsat_time: float) -> Table:
     """The rows with their ratios to the CP-SAT makespan, and a line of means."""
     table = Table(
-        title="plan quality on small generated factories (planner sipp)", box=box.SIMPLE_HEAD,
-        pad_edge=False, collapse_padding=True,
+        title="plan quality on small generated factories (planner sipp)",
+        box=box.SIMPLE_HEAD,
+        pad_edge=False,
+        collapse_padding=True,
         caption=f"factory: arms-mobiles-objects/seed; makespans \\[s]; ratios to CP-SAT's; "
         f"times \\[s], search {search_time:g} s and CP-SAT {cpsat_time:g} s at most; opt: "
         "CP-SAT proved optimality; bound: best lower bound \\[s]",
     )
-    for name in ("factory", "fifo", "search", "cpsat", "fifo\nratio", "search\nratio",
-                 "search\ntime", "cpsat\ntime", "opt", "bound", "valid"):
+    for name in (
+        "factory",
+        "fifo",
+        "search",
+        "cpsat",
+        "fifo\nratio",
+        "search\nratio",
+        "search\ntime",
+        "cpsat\ntime",
+        "opt",
+        "bound",
+        "valid",
+    ):
         table.add_column(name, justify="right", no_wrap=True)
     for r in rows:
         table.add_row(
-            f"{r.arms}-{r.mobiles}-{r.objects}/{r.seed}", f"{r.fifo:.1f}", f"{r.search:.1f}",
-            f"{r.cpsat:.1f}", f"{r.fifo / r.reference:.3f}", f"{r.search / r.reference:.3f}",
-            f"{r.search_s:.2f}", f"{r.cpsat_s:.1f}", "yes" if r.optimal else "no",
-            f"{r.bound:.1f}", "yes" if r.valid else "[red]NO[/red]",
+            f"{r.arms}-{r.mobiles}-{r.objects}/{r.seed}",
+            f"{r.fifo:.1f}",
+            f"{r.search:.1f}",
+            f"{r.cpsat:.1f}",
+            f"{r.fifo / r.reference:.3f}",
+            f"{r.search / r.reference:.3f}",
+            f"{r.search_s:.2f}",
+            f"{r.cpsat_s:.1f}",
+            "yes" if r.optimal else "no",
+            f"{r.bound:.1f}",
+            "yes" if r.valid else "[red]NO[/red]",
         )
     if rows:
         n = len(rows)
         table.add_row(
-            "mean", "", "", "", f"{sum(r.fifo / r.reference for r in rows) / n:.3f}",
+            "mean",
+            "",
+            "",
+            "",
+            f"{sum(r.fifo / r.reference for r in rows) / n:.3f}",
             f"{sum(r.search / r.reference for r in rows) / n:.3f}",
-            f"{sum(r.search_s for r in rows) / n:.2f}", f"{sum(r.cpsat_s for r in rows) / n:.1f}",
-            f"{sum(r.optimal for r in rows)}/{n}", "", "",
+            f"{sum(r.search_s for r in rows) / n:.2f}",
+            f"{sum(r.cpsat_s for r in rows) / n:.1f}",
+            f"{sum(r.optimal for r in rows)}/{n}",
+            "",
+            "",
         )
     return table

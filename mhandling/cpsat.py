@@ -504,6 +504,8 @@ def _useful_arcs(obj: ObjectSpec) -> list[Arc]:
     return [
         a
         for a in obj.arcs
-        if a.source in keep and a.target in keep and a.target != obj.initial
+        if a.source in keep
+        and a.target in keep
+        and a.target != obj.initial
         and a.source != obj.goal
     ]

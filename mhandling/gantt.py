@@ -80,8 +80,14 @@ class _Layer:
     def draw(self, ax: Axes) -> None:
         if self.patches:
             ax.add_collection(
-                PatchCollection(self.patches, facecolors=self.faces, edgecolors=self.edge,
-                                hatch=self.hatch, linewidths=0.5, zorder=self.zorder)
+                PatchCollection(
+                    self.patches,
+                    facecolors=self.faces,
+                    edgecolors=self.edge,
+                    hatch=self.hatch,
+                    linewidths=0.5,
+                    zorder=self.zorder,
+                )
             )
 
 
@@ -123,8 +129,9 @@ def gantt_chart(plan: Plan, domain: Domain, path: str | Path, *, title: str | No
         top += height
     row_of = {r.ee: r for r in rows}
 
-    fig = Figure(figsize=(WIDTH, min(16.0, max(4.0, 2.4 + 0.42 * top))), dpi=DPI,
-                 layout="constrained")
+    fig = Figure(
+        figsize=(WIDTH, min(16.0, max(4.0, 2.4 + 0.42 * top))), dpi=DPI, layout="constrained"
+    )
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     pale, arrows = _Layer(2), _Layer(3)
@@ -138,8 +145,18 @@ def gantt_chart(plan: Plan, domain: Domain, path: str | Path, *, title: str | No
             end = min(h.end, horizon)
             bar = Rectangle((h.start, y), end - h.start, height)
             if h.object in skipped:  # few: drawn alone, hatched in the object's colour
-                ax.add_patch(Rectangle((h.start, y), end - h.start, height, fc=_mix(c, 1.0, 0.55),
-                                       ec=c, hatch="xxx", lw=0.5, zorder=2))
+                ax.add_patch(
+                    Rectangle(
+                        (h.start, y),
+                        end - h.start,
+                        height,
+                        fc=_mix(c, 1.0, 0.55),
+                        ec=c,
+                        hatch="xxx",
+                        lw=0.5,
+                        zorder=2,
+                    )
+                )
             else:
                 pale.add(bar, _mix(c, 1.0, 0.55))
             if h.end == INF:
@@ -174,8 +191,10 @@ def gantt_chart(plan: Plan, domain: Domain, path: str | Path, *, title: str | No
     ax.set_axisbelow(True)
     head = title or f"{plan.scenario}: planner {plan.planner}, makespan {makespan:.1f} s"
     n_skip = len(skipped)
-    ax.set_title(f"{head}\n{len(names)} objects, {len(names) - n_skip} planned, {n_skip} skipped",
-                 fontsize=10)
+    ax.set_title(
+        f"{head}\n{len(names)} objects, {len(names) - n_skip} planned, {n_skip} skipped",
+        fontsize=10,
+    )
     _legends(fig, names, colour, skipped)
     fig.savefig(path, dpi=DPI, format="png")
 
@@ -242,15 +261,28 @@ def _label_bars(ax: Axes, rows: Sequence[_Row], horizon: float) -> None:
                 label = label.removeprefix("object")
             if width < 7 * len(label) + 6:
                 continue
-            ax.text(0.5 * (h.start + end), y + height / 2, label, ha="center", va="center",
-                    fontsize=6.5, color="0.05", zorder=6, clip_on=True)
+            ax.text(
+                0.5 * (h.start + end),
+                y + height / 2,
+                label,
+                ha="center",
+                va="center",
+                fontsize=6.5,
+                color="0.05",
+                zorder=6,
+                clip_on=True,
+            )
 
 
 def _legends(fig: Figure, names: list[str], colour: dict[str, Rgb], skipped: set[str]) -> None:
     """Objects on the right (the first :data:`LEGEND_MAX`), bar styles below the axes."""
     handles: list[Patch | Line2D] = [
-        Patch(fc=colour[o], ec=colour[o], hatch="xxx" if o in skipped else None,
-              label=f"{o} (skipped)" if o in skipped else o)
+        Patch(
+            fc=colour[o],
+            ec=colour[o],
+            hatch="xxx" if o in skipped else None,
+            label=f"{o} (skipped)" if o in skipped else o,
+        )
         for o in names[:LEGEND_MAX]
     ]
     if len(names) > LEGEND_MAX:
@@ -258,8 +290,14 @@ def _legends(fig: Figure, names: list[str], colour: dict[str, Rgb], skipped: set
         n_skip = sum(1 for o in rest if o in skipped)
         more = f"… {len(rest)} more" + (f" ({n_skip} skipped)" if n_skip else "")
         handles.append(Patch(fc="none", ec="none", label=more))
-    fig.legend(handles=handles, loc="outside right upper", fontsize=7, frameon=False,
-               title="objects", title_fontsize=8)
+    fig.legend(
+        handles=handles,
+        loc="outside right upper",
+        fontsize=7,
+        frameon=False,
+        title="objects",
+        title_fontsize=8,
+    )
     grey: Rgb = (0.45, 0.45, 0.45)
     styles = [
         Patch(fc=_mix(grey, 1.0, 0.55), label="held, waiting"),

@@ -38,7 +38,17 @@ class SearchGraph:
     """
 
     __slots__ = (
-        "_stay", "goal", "graph", "h", "h_of", "ids", "leave", "out", "removed", "states", "succ",
+        "_stay",
+        "goal",
+        "graph",
+        "h",
+        "h_of",
+        "ids",
+        "leave",
+        "out",
+        "removed",
+        "states",
+        "succ",
     )
 
     def __init__(self, obj: ObjectSpec, graph: nx.DiGraph | None = None) -> None:
@@ -55,9 +65,7 @@ class SearchGraph:
         self.states: list[State] = sorted(self.graph.nodes)
         self.ids: dict[State, int] = {st: i for i, st in enumerate(self.states)}
         self.h_of: list[float] = [self.h[st] for st in self.states]
-        self.out: list[list[tuple[Arc, int, bool]]] = [
-            self._out_of(st) for st in self.states
-        ]
+        self.out: list[list[tuple[Arc, int, bool]]] = [self._out_of(st) for st in self.states]
         self.leave: list[float] = self._leave_times()
 
     def _leave_times(self) -> list[float]:

@@ -70,9 +70,7 @@ Gene = tuple[int, float, tuple[str, ...]]
 class _Orders:
     """Plans orders of genes, replanning only past their common prefix."""
 
-    def __init__(
-        self, domain: Domain, planner: str, timing: str, checker: Checker | None
-    ) -> None:
+    def __init__(self, domain: Domain, planner: str, timing: str, checker: Checker | None) -> None:
         self.domain = domain
         self.queue = QueuePlanner(domain, planner, timing=timing, checker=checker)
         self.pushed: list[Gene] = []
@@ -445,16 +443,12 @@ def _parallel(
         try:
             import ray
         except ImportError:
-            raise PlanningError(
-                "backend 'ray' needs Ray: pip install 'mhandling[ray]'"
-            ) from None
+            raise PlanningError("backend 'ray' needs Ray: pip install 'mhandling[ray]'") from None
         if not ray.is_initialized():  # joins a running cluster, or starts a local one
             ray.init(include_dashboard=False, log_to_driver=False)
         task = ray.remote(_worker)
         ref = ray.put(domain)
         return list(ray.get([task.remote(ref, planner, timing, time_limit, s) for s in seeds]))
     with concurrent.futures.ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [
-            pool.submit(_worker, domain, planner, timing, time_limit, s) for s in seeds
-        ]
+        futures = [pool.submit(_worker, domain, planner, timing, time_limit, s) for s in seeds]
         return [f.result() for f in futures]

@@ -103,9 +103,7 @@ class QueuePlanner:
         max_backtracks: int = 1000,
     ) -> None:
         if planner not in SEARCHES:
-            raise PlanningError(
-                f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}"
-            )
+            raise PlanningError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
         if timing not in TIMINGS:
             raise PlanningError(f"unknown timing {timing!r}; choose one of {', '.join(TIMINGS)}")
         self.domain = domain
@@ -139,7 +137,13 @@ class QueuePlanner:
         else:
             graph = cached[1]
         result = _plan_object(
-            obj, graph, timelines, self.search, self.checker, self.timing, self.max_backtracks,
+            obj,
+            graph,
+            timelines,
+            self.search,
+            self.checker,
+            self.timing,
+            self.max_backtracks,
             stats,
         )
         if graph.removed:
@@ -167,9 +171,11 @@ class QueuePlanner:
 
     def plan(self, results: list[ObjectPlan] | None = None) -> Plan:
         """The plan of the pushed objects, in the domain's queue order, with its commands."""
-        done = {p.name: p for _, p, _ in self.stack} if results is None else {
-            p.name: p for p in results
-        }
+        done = (
+            {p.name: p for _, p, _ in self.stack}
+            if results is None
+            else {p.name: p for p in results}
+        )
         objects = tuple(done[o.name] for o in self.domain.objects if o.name in done)
         return Plan(
             self.domain.scenario, self.planner, objects, merge_commands(self.domain, objects)

@@ -395,9 +395,7 @@ def scenario_from_dict(data: Any, source: str) -> Scenario:
                     f"{entry}.approaches", f"unknown grasp {g!r} (known: {', '.join(faces_of)})"
                 )
             approaches[str(g)] = _approach(r, a, f"{entry}.approaches.{g}")
-        otypes[str(tname)] = ObjectType(
-            str(tname), faces_of, m.get("model"), turns, approaches
-        )
+        otypes[str(tname)] = ObjectType(str(tname), faces_of, m.get("model"), turns, approaches)
 
     raw_ees = r.seq(top["end_effectors"], "end_effectors")
     if not raw_ees:

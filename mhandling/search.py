@@ -153,8 +153,10 @@ def sipp_search(
             if same_ee:  # displacement: same hold, same gap
                 arrive = t + w_dur
                 nkey = (tid, gap.lo)
-                if arrive <= gap.hi + EPS and nkey not in closed and (
-                    arrive < best.get(nkey, INF) - EPS
+                if (
+                    arrive <= gap.hi + EPS
+                    and nkey not in closed
+                    and (arrive < best.get(nkey, INF) - EPS)
                 ):
                     best[nkey] = arrive
                     parents[nkey] = (key, arc, t)

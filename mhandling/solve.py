@@ -49,9 +49,7 @@ def solve(
         PlanningError: For an unknown or unsupported combination of options.
     """
     if planner not in ALL_PLANNERS:
-        raise PlanningError(
-            f"unknown planner {planner!r}; choose one of {', '.join(ALL_PLANNERS)}"
-        )
+        raise PlanningError(f"unknown planner {planner!r}; choose one of {', '.join(ALL_PLANNERS)}")
     if order not in ORDERS:
         raise PlanningError(f"unknown order {order!r}; choose one of {', '.join(ORDERS)}")
     if planner == "cpsat":
@@ -70,9 +68,15 @@ def solve(
         )
     else:
         plan = plan_ordered(
-            domain, planner, order, timing=timing, checker=checker,
-            time_limit=1.0 if time_limit is None else time_limit, seed=seed,
-            workers=1 if workers is None else workers, backend=backend,
+            domain,
+            planner,
+            order,
+            timing=timing,
+            checker=checker,
+            time_limit=1.0 if time_limit is None else time_limit,
+            seed=seed,
+            workers=1 if workers is None else workers,
+            backend=backend,
         )
     annotate_bound(domain, plan)
     return plan
@@ -83,8 +87,11 @@ def annotate_bound(domain: Domain, plan: Plan) -> Plan:
     lb = lower_bound(domain)
     value, source = lb.value, lb.source
     cp = plan.extra.get("cpsat_bound")
-    if plan.planner == "cpsat" and isinstance(cp, float) and plan.extra.get("exact") and (
-        cp > value
+    if (
+        plan.planner == "cpsat"
+        and isinstance(cp, float)
+        and plan.extra.get("exact")
+        and (cp > value)
     ):
         value, source = cp, "CP-SAT"
     gap = (plan.makespan - value) / value if value > 0 else 0.0

@@ -65,7 +65,14 @@ class Timeline:
     """Holds of one end-effector and the gaps they leave."""
 
     __slots__ = (
-        "_gap_his", "_gaps", "_memo", "_travel", "capacity", "ee", "holds", "tracks_travel",
+        "_gap_his",
+        "_gaps",
+        "_memo",
+        "_travel",
+        "capacity",
+        "ee",
+        "holds",
+        "tracks_travel",
     )
 
     def __init__(self, ee: EndEffector, travel: TravelFn) -> None:

@@ -24,8 +24,7 @@ from mhandling.sim.scene import models_dir
 SLOW = {"assembly_chain"}
 
 SCENARIOS = [
-    pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n
-    for n in sorted(bundled_scenarios())
+    pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in sorted(bundled_scenarios())
 ]
 
 
@@ -56,8 +55,10 @@ def test_the_kinematic_run_delivers_every_object_without_a_collision(name: str) 
         assert r["position_error"] <= POS_TOLERANCE, obj
         assert r["orientation_error"] <= ROT_TOLERANCE, obj
         assert r["delivered_at"] is not None
-    assert 0.0 < report["executed_makespan"] <= max(
-        r["delivered_at"] for r in report["objects"].values()
+    assert (
+        0.0
+        < report["executed_makespan"]
+        <= max(r["delivered_at"] for r in report["objects"].values())
     )
 
 

@@ -61,4 +61,3 @@ def test_an_unknown_dispatch_is_refused() -> None:
     out = subprocess.run(cli, capture_output=True, text=True, check=False)
     assert out.returncode == 2
     assert "unknown dispatch 'x'" in out.stderr + out.stdout and "Traceback" not in out.stderr
-

@@ -36,9 +36,7 @@ def test_a_single_step_blocked_by_objects_nobody_handles_fails_at_once() -> None
     ex = Executor(scene, replan=False)
     obj, source, target = BEHIND
     arc = next(
-        a
-        for a in ex.domain.object(obj).arcs
-        if str(a.source) == source and str(a.target) == target
+        a for a in ex.domain.object(obj).arcs if str(a.source) == source and str(a.target) == target
     )
     ex.start_step(obj, Step(arc.source, arc.target, 0.0, arc.duration))
     done = ex.run_until_step_done()
@@ -98,9 +96,10 @@ def test_an_evaluation_joins_a_committed_comparison(tmp_path: Path) -> None:
         ("B-v0", "expert", "abstract"),
     ]
     assert table[3]["ratio_to_expert"] == "1.250"  # to the expert of the same mode
-    assert "| A-v0 | maskable_ppo | kinematic | 50.00 ± 0.50 | 1.250 |" in (
-        tmp_path / "comparison.md"
-    ).read_text()
+    assert (
+        "| A-v0 | maskable_ppo | kinematic | 50.00 ± 0.50 | 1.250 |"
+        in (tmp_path / "comparison.md").read_text()
+    )
     assert (tmp_path / "evaluations" / "A-v0" / "maskable_ppo-kinematic.json").is_file()
     # evaluated again: the row is replaced, its training kept
     add_evaluation(tmp_path, "maskable_ppo", _evaluation("A-v0", "abstract", 22.0))

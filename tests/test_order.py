@@ -40,8 +40,7 @@ def test_search_and_best_are_never_worse_than_fifo(
 def test_best_is_the_shortest_of_every_order(seed: int) -> None:
     domain = line_factory(2, 1, 4, seed)
     every = min(
-        plan_domain(domain.with_objects(p)).makespan
-        for p in itertools.permutations(domain.objects)
+        plan_domain(domain.with_objects(p)).makespan for p in itertools.permutations(domain.objects)
     )
     assert plan_ordered(domain, "sipp", "best").makespan == pytest.approx(every)
 

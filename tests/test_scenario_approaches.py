@@ -34,9 +34,12 @@ def test_approaches_are_read_per_grasp_and_default_to_none() -> None:
     assert approaches["side"] == GraspApproach(point=(0.0, 0.0, 0.06), tilt=30.0)
     assert approaches["top"] == GraspApproach(direction=(0.0, 0.0, -1.0))
     assert "bottom" not in approaches
-    assert load_scenario(bundled_scenarios()["two_arms_one_mobile"]).object_types[
-        "cylinder"
-    ].approaches == {}
+    assert (
+        load_scenario(bundled_scenarios()["two_arms_one_mobile"])
+        .object_types["cylinder"]
+        .approaches
+        == {}
+    )
 
 
 def test_the_bundled_assembly_gives_its_parts_grasps_in_their_own_frames() -> None:

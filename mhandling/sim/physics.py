@@ -524,9 +524,7 @@ class PhysicsWorld(KinematicWorld):
         when it passes through no other object)."""
         ee = self._untouched.pop(obj)
         every = self._all_bits
-        set_collision_fields(
-            self.model, self._object_geoms[obj], contype=every, conaffinity=every
-        )
+        set_collision_fields(self.model, self._object_geoms[obj], contype=every, conaffinity=every)
         if ee not in self._untouched.values():
             set_collision_fields(
                 self.model, self._gripper_geoms[ee], contype=every, conaffinity=every
