@@ -9,8 +9,10 @@ _PACKAGE = Path(__file__).resolve().parent
 
 
 def data_dir(name: str) -> Path:
-    """The folder ``name`` (``envs``, ``models`` or ``schemas``)."""
-    for candidate in (_PACKAGE.parent / name, _PACKAGE / "_data" / name):
+    """The folder ``name`` (``envs``, ``models`` or ``schemas``): the wheel's own copy
+    (``mhandling/_data/``) first, then the repository's (an unrelated ``site-packages/models``
+    of another package is never taken for ours)."""
+    for candidate in (_PACKAGE / "_data" / name, _PACKAGE.parent / name):
         if candidate.is_dir():
             return candidate
     raise FileNotFoundError(f"bundled folder {name!r} not found next to {_PACKAGE}")

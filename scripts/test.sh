@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# Set up .venv if needed, then run the checks and the default test suite.
+# Set up .venv if needed (through the lock), then run the checks and the test suite: lint,
+# formatting, types, and pytest (slow tests included; pass -m "not slow" to leave them out).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/venv.sh"
 cd "$ROOT"
-ruff check mhandling tests
+ruff check .
+ruff format --check .
 mypy
 python -m pytest "$@"

@@ -167,12 +167,14 @@ def test_bench_env_reports_its_figures() -> None:
     assert "TwoArmsTwoMobiles-v0" in console.export_text()
 
 
-def test_readme_five_lines_run_the_expert(capsys) -> None:
+def test_the_readme_snippet_runs_the_expert(capsys) -> None:
+    """The first Python block of the README's Gymnasium section, a whole episode of the expert
+    in under ten lines, runs as it is and prints the plan's makespan."""
     from pathlib import Path
 
     text = (Path(__file__).parents[1] / "README.md").read_text()
     section = text.split("## Gymnasium environments", 1)[1]
     code = section.split("```python\n", 1)[1].split("```", 1)[0]
-    assert len(code.strip().splitlines()) == 5
+    assert len([line for line in code.splitlines() if line.strip()]) <= 9
     exec(compile(code, "README.md", "exec"), {})
     assert capsys.readouterr().out.strip() == "25.0"
