@@ -26,7 +26,9 @@ if TYPE_CHECKING:
 app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
-    help="Multi-object handling by heterogeneous robots: plan, check and chart factory plans.",
+    help="Multi-object handling by heterogeneous robots: plan factory queues, validate and "
+    "chart plans; build, render and run scenes in MuJoCo; Gymnasium environments: record "
+    "rollouts, train and evaluate RL baselines; and benchmarks.",
     pretty_exceptions_enable=False,
 )
 bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks that print their figures.")
@@ -135,7 +137,7 @@ def plan(
         typer.Option(
             "--backend",
             help="Where --workers run: processes (default) or ray (a Ray cluster if one is "
-            "running, else a local one; pip install 'mhandling[ray]').",
+            "running, else a local one; pip install 'mhandling\\[ray]').",
         ),
     ] = "processes",
     timing: TimingOpt = "late",
@@ -371,7 +373,7 @@ def run(
         typer.Option(
             "--fail",
             help="Inject a failure, e.g. 'ee=M1,after=3' or 'object=object2,probability=0.5,"
-            "times=0' (keys ee, object, arc, after [s], probability, times; 0 = no limit). "
+            "times=0' (keys ee, object, arc, after \\[s], probability, times; 0 = no limit). "
             "Repeatable.",
         ),
     ] = None,
@@ -423,7 +425,9 @@ def reach(
     ],
     base: Annotated[
         tuple[float, float, float, float],
-        typer.Option(help="Base pose x y z [m] yaw [deg] (default 0 0 0 0, or the scenario's)."),
+        typer.Option(
+            help="Base pose x y z \\[m] yaw \\[deg] (default 0 0 0 0, or the scenario's)."
+        ),
     ] = (math.nan, 0.0, 0.0, 0.0),
     orientation: Annotated[str, typer.Option(help="top (gripper pointing down) or any.")] = "top",
     samples: Annotated[int, typer.Option(min=100)] = 2000,
@@ -551,7 +555,7 @@ def bench_env_cmd(
     env: Annotated[
         list[str] | None, typer.Option("--env", help="Environment id (repeatable; default all).")
     ] = None,
-    seconds: Annotated[float, typer.Option(help="Wall time per figure [s].")] = 1.0,
+    seconds: Annotated[float, typer.Option(help="Wall time per figure \\[s].")] = 1.0,
     seed: Annotated[int, typer.Option(help="Seed of the episodes and the random policy.")] = 0,
 ) -> None:
     """Steps per second of the Gymnasium environments (random masked actions, the expert)."""
