@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
+import typer.rich_utils
 from rich.console import Console
 from rich.table import Table
 
@@ -34,8 +36,30 @@ app = typer.Typer(
 bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks that print their figures.")
 app.add_typer(bench_app, name="bench")
 
-console = Console()
-err = Console(stderr=True)
+#: Width of piped output (not a terminal, COLUMNS unset): wide, so that scripts reading the
+#: output get a table row or a message on one line.
+PIPED_WIDTH = 10_000
+#: Width of piped ``--help`` (TERMINAL_WIDTH and COLUMNS unset): typer's own default is 80.
+PIPED_HELP_WIDTH = 120
+
+
+def _piped(stream: object) -> bool:
+    """Whether ``stream`` is not a terminal and COLUMNS does not set the width."""
+    isatty = getattr(stream, "isatty", None)
+    tty = bool(isatty()) if callable(isatty) else False
+    return not tty and not os.environ.get("COLUMNS", "").isdigit()
+
+
+def _console(stderr: bool = False) -> Console:
+    """A console on stdout or stderr that does not wrap at 80 columns when piped."""
+    piped = _piped(sys.stderr if stderr else sys.stdout)
+    return Console(stderr=stderr, width=PIPED_WIDTH if piped else None)
+
+
+console = _console()
+err = _console(stderr=True)
+if _piped(sys.stdout) and typer.rich_utils.MAX_WIDTH is None:
+    typer.rich_utils.MAX_WIDTH = PIPED_HELP_WIDTH
 
 InputArg = Annotated[
     str, typer.Argument(help="Scenario name, scenario YAML, database (.db) or domain JSON.")

@@ -1,5 +1,6 @@
 """What the command line prints around the commands: help texts that keep their brackets
-(rich markup would take ``[ray]`` or ``[s]`` for a tag) and the tool's description."""
+(rich markup would take ``[ray]`` or ``[s]`` for a tag), the tool's description, and piped
+output that does not wrap at 80 columns."""
 
 from __future__ import annotations
 
@@ -74,3 +75,22 @@ def test_main_help_describes_the_whole_tool(
     assert code == 0
     for words in ("validate", "MuJoCo", "Gymnasium", "train and evaluate", "benchmarks"):
         assert words in flat
+
+
+def test_piped_output_does_not_wrap_at_80_columns(tmp_path: Path) -> None:
+    folder = tmp_path / "a_folder_with_a_rather_long_name_so_that_the_line_is_long"
+    folder.mkdir()
+    target = folder / "domain_of_the_two_arms_two_mobiles_factory.json"
+    done = cli(["graph", "two_arms_two_mobiles", "--json", str(target)])
+    assert done.returncode == 0, done.stderr
+    line = f"two_arms_two_mobiles: 6 end-effectors, 4 workspaces, 3 objects, 108 arcs -> {target}"
+    assert len(line) > 80 and done.stdout.splitlines() == [line]
+    narrow = cli(["graph", "two_arms_two_mobiles", "--json", str(target)], {"COLUMNS": "60"})
+    assert max(len(x) for x in narrow.stdout.splitlines()) <= 60  # COLUMNS still rules
+
+
+def test_piped_help_is_not_80_columns_narrow() -> None:
+    done = cli(["plan", "--help"])
+    assert done.returncode == 0
+    widths = {len(line) for line in done.stdout.splitlines() if line.startswith("╭")}
+    assert widths == {120}
