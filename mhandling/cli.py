@@ -30,7 +30,8 @@ app = typer.Typer(
     no_args_is_help=True,
     help="Multi-object handling by heterogeneous robots: plan factory queues, validate and "
     "chart plans; build, render and run scenes in MuJoCo; Gymnasium environments: record "
-    "rollouts, train and evaluate RL baselines; and benchmarks.",
+    "rollouts, train and evaluate RL baselines; benchmarks; and a doctor that checks the "
+    "installation.",
     pretty_exceptions_enable=False,
 )
 bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks that print their figures.")
@@ -801,6 +802,35 @@ def compare(
             log=lambda line: bar.console.print(line, highlight=False), progress=show,
         )  # fmt: skip
     console.print(f"{len(rows)} rows -> {out / 'comparison.md'}, comparison.csv, comparison.png")
+
+
+@app.command()
+def doctor(
+    json_out: Annotated[
+        Path | None, typer.Option("--json", help="Also write the facts as JSON.")
+    ] = None,
+    lock: Annotated[
+        Path | None,
+        typer.Option(
+            "--lock",
+            help="Lock file (pip constraints) to compare with; default: the bundled "
+            "scripts/constraints.txt.",
+        ),
+    ] = None,
+) -> None:
+    """Print Python, mhandling and the scientific stack's versions against the supported
+    ranges and the lock file, the OpenGL settings and whether EGL rendering works; exit 0
+    when all is well, 1 on a warning (see mhandling.doctor)."""
+    from mhandling.doctor import collect, print_report
+    from mhandling.resources import lock_file
+
+    report = collect(lock if lock is not None else lock_file())
+    print_report(report, console)
+    if json_out is not None:
+        _write(json_out, report.write)
+        console.print(f"doctor -> {json_out}", highlight=False, soft_wrap=True)
+    if report.exit_status:
+        raise typer.Exit(report.exit_status)
 
 
 def _scene_model(scenario: Scenario) -> object:

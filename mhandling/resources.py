@@ -1,5 +1,6 @@
-"""Where the bundled data lives: scenario files (``envs/``), MJCF models (``models/``) and
-JSON Schemas (``schemas/``), in the repository or inside an installed wheel."""
+"""Where the bundled data lives: scenario files (``envs/``), MJCF models (``models/``), JSON
+Schemas (``schemas/``) and the lock file of tested versions (``scripts/constraints.txt``), in
+the repository or inside an installed wheel."""
 
 from __future__ import annotations
 
@@ -19,3 +20,18 @@ def data_dir(name: str) -> Path:
 def bundled_scenarios() -> dict[str, Path]:
     """Bundled scenario names and their YAML files, sorted by name."""
     return {p.stem: p for p in sorted(data_dir("envs").glob("*.yaml"))}
+
+
+def lock_file() -> Path | None:
+    """The lock file of tested versions (pip constraints), ``None`` when there is none.
+
+    Inside a wheel it is ``mhandling/_data/constraints.txt``; in the repository,
+    ``scripts/constraints.txt``.
+    """
+    for candidate in (
+        _PACKAGE / "_data" / "constraints.txt",
+        _PACKAGE.parent / "scripts" / "constraints.txt",
+    ):
+        if candidate.is_file():
+            return candidate
+    return None

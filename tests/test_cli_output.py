@@ -73,7 +73,7 @@ def test_main_help_describes_the_whole_tool(
     code, out, _ = run(["--help"], capsys, monkeypatch)
     flat = " ".join(out.replace("│", " ").split())
     assert code == 0
-    for words in ("validate", "MuJoCo", "Gymnasium", "train and evaluate", "benchmarks"):
+    for words in ("validate", "MuJoCo", "Gymnasium", "train and evaluate", "benchmarks", "doctor"):
         assert words in flat
 
 
