@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
+import typer.rich_utils
 from rich.console import Console
 from rich.table import Table
 
@@ -26,14 +28,39 @@ if TYPE_CHECKING:
 app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
-    help="Multi-object handling by heterogeneous robots: plan, check and chart factory plans.",
+    help="Multi-object handling by heterogeneous robots: plan factory queues, validate and "
+    "chart plans; build, render and run scenes in MuJoCo; Gymnasium environments: record "
+    "rollouts, train and evaluate RL baselines; benchmarks; and a doctor that checks the "
+    "installation.",
     pretty_exceptions_enable=False,
 )
 bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks that print their figures.")
 app.add_typer(bench_app, name="bench")
 
-console = Console()
-err = Console(stderr=True)
+#: Width of piped output (not a terminal, COLUMNS unset): wide, so that scripts reading the
+#: output get a table row or a message on one line.
+PIPED_WIDTH = 10_000
+#: Width of piped ``--help`` (TERMINAL_WIDTH and COLUMNS unset): typer's own default is 80.
+PIPED_HELP_WIDTH = 120
+
+
+def _piped(stream: object) -> bool:
+    """Whether ``stream`` is not a terminal and COLUMNS does not set the width."""
+    isatty = getattr(stream, "isatty", None)
+    tty = bool(isatty()) if callable(isatty) else False
+    return not tty and not os.environ.get("COLUMNS", "").isdigit()
+
+
+def _console(stderr: bool = False) -> Console:
+    """A console on stdout or stderr that does not wrap at 80 columns when piped."""
+    piped = _piped(sys.stderr if stderr else sys.stdout)
+    return Console(stderr=stderr, width=PIPED_WIDTH if piped else None)
+
+
+console = _console()
+err = _console(stderr=True)
+if _piped(sys.stdout) and typer.rich_utils.MAX_WIDTH is None:
+    typer.rich_utils.MAX_WIDTH = PIPED_HELP_WIDTH
 
 InputArg = Annotated[
     str, typer.Argument(help="Scenario name, scenario YAML, database (.db) or domain JSON.")
@@ -135,7 +162,7 @@ def plan(
         typer.Option(
             "--backend",
             help="Where --workers run: processes (default) or ray (a Ray cluster if one is "
-            "running, else a local one; pip install 'mhandling[ray]').",
+            "running, else a local one; pip install 'mhandling\\[ray]').",
         ),
     ] = "processes",
     timing: TimingOpt = "late",
@@ -371,7 +398,7 @@ def run(
         typer.Option(
             "--fail",
             help="Inject a failure, e.g. 'ee=M1,after=3' or 'object=object2,probability=0.5,"
-            "times=0' (keys ee, object, arc, after [s], probability, times; 0 = no limit). "
+            "times=0' (keys ee, object, arc, after \\[s], probability, times; 0 = no limit). "
             "Repeatable.",
         ),
     ] = None,
@@ -423,7 +450,9 @@ def reach(
     ],
     base: Annotated[
         tuple[float, float, float, float],
-        typer.Option(help="Base pose x y z [m] yaw [deg] (default 0 0 0 0, or the scenario's)."),
+        typer.Option(
+            help="Base pose x y z \\[m] yaw \\[deg] (default 0 0 0 0, or the scenario's)."
+        ),
     ] = (math.nan, 0.0, 0.0, 0.0),
     orientation: Annotated[str, typer.Option(help="top (gripper pointing down) or any.")] = "top",
     samples: Annotated[int, typer.Option(min=100)] = 2000,
@@ -551,7 +580,7 @@ def bench_env_cmd(
     env: Annotated[
         list[str] | None, typer.Option("--env", help="Environment id (repeatable; default all).")
     ] = None,
-    seconds: Annotated[float, typer.Option(help="Wall time per figure [s].")] = 1.0,
+    seconds: Annotated[float, typer.Option(help="Wall time per figure \\[s].")] = 1.0,
     seed: Annotated[int, typer.Option(help="Seed of the episodes and the random policy.")] = 0,
 ) -> None:
     """Steps per second of the Gymnasium environments (random masked actions, the expert)."""
@@ -773,6 +802,35 @@ def compare(
             log=lambda line: bar.console.print(line, highlight=False), progress=show,
         )  # fmt: skip
     console.print(f"{len(rows)} rows -> {out / 'comparison.md'}, comparison.csv, comparison.png")
+
+
+@app.command()
+def doctor(
+    json_out: Annotated[
+        Path | None, typer.Option("--json", help="Also write the facts as JSON.")
+    ] = None,
+    lock: Annotated[
+        Path | None,
+        typer.Option(
+            "--lock",
+            help="Lock file (pip constraints) to compare with; default: the bundled "
+            "scripts/constraints.txt.",
+        ),
+    ] = None,
+) -> None:
+    """Print Python, mhandling and the scientific stack's versions against the supported
+    ranges and the lock file, the OpenGL settings and whether EGL rendering works; exit 0
+    when all is well, 1 on a warning (see mhandling.doctor)."""
+    from mhandling.doctor import collect, print_report
+    from mhandling.resources import lock_file
+
+    report = collect(lock if lock is not None else lock_file())
+    print_report(report, console)
+    if json_out is not None:
+        _write(json_out, report.write)
+        console.print(f"doctor -> {json_out}", highlight=False, soft_wrap=True)
+    if report.exit_status:
+        raise typer.Exit(report.exit_status)
 
 
 def _scene_model(scenario: Scenario) -> object:
