@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from packaging.requirements import InvalidRequirement, Requirement
-from packaging.specifiers import SpecifierSet
+from packaging.specifiers import InvalidSpecifier, SpecifierSet
 from packaging.utils import canonicalize_name
 from packaging.version import InvalidVersion, Version
 
@@ -197,11 +197,13 @@ def _within(version: str, specifiers: SpecifierSet) -> bool:
         return False
 
 
-def _same_version(a: str, b: str) -> bool:
+def _same_version(installed: str, locked: str) -> bool:
+    """Whether ``installed`` is what the lock's ``==locked`` admits (a local build such as
+    ``2.13.0+cpu`` matches a lock of ``2.13.0``, as pip's constraint does)."""
     try:
-        return Version(a) == Version(b)
-    except InvalidVersion:
-        return a == b
+        return Version(installed) in SpecifierSet(f"=={locked}")
+    except (InvalidVersion, InvalidSpecifier):
+        return installed == locked
 
 
 def classify(

@@ -33,7 +33,8 @@ REQUIREMENTS = (
         ("2.1.0", None, None, doctor.OK),
         ("3.0rc1", ">=2", None, doctor.OK),  # a pre-release within the range
         ("2.13.0+cpu", ">=2.3", "2.13.0+cpu", doctor.OK),
-        ("2.13.0+cpu", ">=2.3", "2.13.0", doctor.NOTE),  # another local build
+        ("2.13.0+cpu", ">=2.3", "2.13.0", doctor.OK),  # what pip takes for ==2.13.0
+        ("2.13.0", ">=2.3", "2.13.0+cpu", doctor.NOTE),  # not the locked build
         ("2.2.0", ">=1.26", "2.1.0", doctor.NOTE),
         ("1.2", ">=1.26", None, doctor.WARNING),
         ("1.2", ">=1.26", "1.2", doctor.WARNING),  # locked, but outside the range
