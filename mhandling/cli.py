@@ -3,7 +3,9 @@
 INPUT is a bundled scenario name (``mhandling scenarios``), a scenario YAML file, a compiled
 configuration database (``.db``) or a domain JSON file. Bad input ends with one line naming the
 file, the entry and the problem, and exit status 2; ``validate`` exits with 1 for a plan that
-breaks a rule.
+breaks a rule, ``run`` when an object is not delivered, ``evaluate`` and ``rollout`` when no
+episode finished and ``compare`` when the expert finished none (after writing their output,
+with the reason as one line on stderr).
 """
 
 from __future__ import annotations
@@ -580,10 +582,11 @@ def rollout(
     mode: Annotated[str, typer.Option(help="abstract, kinematic or physics.")] = "abstract",
 ) -> None:
     """Record demonstrations (observations, actions, masks, rewards; format mhandling-demos/1,
-    see mhandling.rollout) with a progress bar."""
+    see mhandling.rollout) with a progress bar. Exit 1 when no episode finished (the folder is
+    written first; why on stderr)."""
     from rich.progress import Progress
 
-    from mhandling.rollout import POLICIES, write_rollouts
+    from mhandling.rollout import POLICIES, unfinished, write_rollouts
 
     _check_choice(policy, POLICIES, "--policy")
     with Progress(console=err, transient=True) as bar:
@@ -607,6 +610,7 @@ def rollout(
         f"{len(eps)} episodes of {meta['env_id']} ({policy}) in {out}: {len(done)} finished{mean}",
         highlight=False,
     )
+    _exit_if_failed(unfinished(meta))
 
 
 @bench_app.command("quality")
@@ -702,7 +706,8 @@ def evaluate(
 ) -> None:
     """Evaluate a policy: makespan mean and spread, success rate, invalid-action rate,
     decisions per second (see mhandling.baselines.evaluate). With --table, the result
-    replaces (or adds) its row in a comparison made by `mhandling compare`."""
+    replaces (or adds) its row in a comparison made by `mhandling compare`. Exit 1 when no
+    episode finished (the JSON and the row are written first; why on stderr)."""
     from mhandling.baselines.compare import add_evaluation, check_comparison
     from mhandling.baselines.evaluate import evaluate as evaluate_policy
     from mhandling.baselines.policies import NAMED_POLICIES, find_saved
@@ -726,6 +731,7 @@ def evaluate(
         f"{result.decisions_per_second:,.0f} decisions/s",
         highlight=False,
     )
+    _exit_if_failed(result.failure)
 
 
 @app.command()
@@ -752,10 +758,15 @@ def compare(
     ] = None,
 ) -> None:
     """Train every baseline, evaluate them and the expert on the same seeds, write
-    comparison.md, comparison.csv and comparison.png (see mhandling.baselines.compare)."""
+    comparison.md, comparison.csv and comparison.png (see mhandling.baselines.compare).
+    Exit 1 when the expert finished no evaluation episode on an environment, in any evaluated
+    mode (a broken factory or simulator; the tables and plot are written first, why on
+    stderr); baselines that finish none are rows with no success and do not change the
+    status."""
     from rich.progress import MofNCompleteColumn, Progress
 
     from mhandling.baselines.compare import compare as run_compare
+    from mhandling.baselines.compare import expert_failure
     from mhandling.baselines.config import ALGOS
 
     columns = (*Progress.get_default_columns()[:2], MofNCompleteColumn())
@@ -773,6 +784,15 @@ def compare(
             log=lambda line: bar.console.print(line, highlight=False), progress=show,
         )  # fmt: skip
     console.print(f"{len(rows)} rows -> {out / 'comparison.md'}, comparison.csv, comparison.png")
+    _exit_if_failed(expert_failure(rows))
+
+
+def _exit_if_failed(reason: str | None) -> None:
+    """With a ``reason`` (no episode finished, ...): print it on stderr as one line and exit
+    with status 1, as ``run`` does when an object is not delivered."""
+    if reason is not None:
+        err.print(reason, highlight=False, markup=False, soft_wrap=True)
+        raise typer.Exit(1)
 
 
 def _scene_model(scenario: Scenario) -> object:

@@ -26,14 +26,21 @@ reaching its goal; the return of a finished episode is ``bonus * n_objects - mak
 **Episode end**: terminated when every object is in its goal state; truncated when the clock
 reaches ``time_limit`` [s], after ``max_steps`` decisions, or when nothing can happen any more
 (``info["stuck"]``). ``info`` always has ``time`` [s], ``delivered`` and ``invalid``; at the
-end also ``makespan`` [s] (terminated episodes only) and ``timeline`` (per end-effector the
-``(object, start, end)`` of its holds, as in rule V2).
+end also ``makespan`` [s] (terminated episodes only), ``timeline`` (per end-effector the
+``(object, start, end)`` of its holds, as in rule V2), ``stuck`` and ``end``, why the episode
+ended: ``delivered``, ``stuck``, ``time_limit`` or ``step_limit`` (:data:`ENDS`; the time limit
+counts first when both are reached). An unfinished episode of the simulated modes that ends
+while arcs are masked because their motion failed also has ``failure``: the latest of those
+failures, ``"<object>: <source> -> <target>: <action> at <t> s: <motion error>"``, followed by
+``" (and N other failed arcs)"`` when there are more.
 
 **Modes** (:mod:`mhandling.env_backend`): ``abstract`` (durations of the arcs, no MuJoCo);
 ``kinematic`` (each started arc is one step of the MuJoCo executor; its end is the executed
-one, a failed motion leaves the object where it was and is named in ``info["failed"]``; an
-arc that failed is masked, and refused, until another arc ends, for the scene is the same until
-then and a deterministic policy would try it again);
+one, a failed motion leaves the object where it was and is named in ``info["failed"]`` of
+that step; an arc that failed is masked, and refused, until another arc ends, for the scene is
+the same until then and a deterministic policy would try it again; when nothing else can
+happen, the episode then runs to its step limit on refused actions, with ``info["failure"]`` at
+the end);
 ``physics`` (the same in MuJoCo's dynamics: :class:`~mhandling.sim.physics.PhysicsWorld`).
 
 **Rendering**: ``rgb_array`` draws the MuJoCo scene of the scenario offscreen with every object
@@ -41,13 +48,16 @@ at the centre of its current workspace (between two while it is carried); enviro
 a scene (random factories, domain files) draw a schematic picture instead (workspaces as
 columns, end-effectors as rows). ``human`` opens MuJoCo's passive viewer and needs a display.
 
-Version history: v0, the first.
+Version history: v0, the first (``info["end"]`` and ``info["failure"]`` were added to it
+later; nothing else changed).
 """
 
 from __future__ import annotations
 
 import math
 import os
+from collections import Counter
+from collections.abc import Mapping, Sequence
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -63,6 +73,13 @@ from mhandling.errors import InputError
 
 MODES = ("abstract", "kinematic", "physics")
 RENDER_MODES = ("rgb_array", "human")
+#: ``info["end"]`` of an episode's last step -> how a summary says it ("ended ...")
+ENDS = {
+    "delivered": "with every object delivered",
+    "stuck": "stuck (no arc could start, nothing to wait for)",
+    "time_limit": "at the time limit",
+    "step_limit": "at the step limit",
+}
 
 
 def _check_number(name: str, value: object, *, low: float, integer: bool = False) -> None:
@@ -219,7 +236,8 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self._o_ee = tb.n_states + 4 * n_obj
         self.episode = 0
         self._steps = 0
-        self._failed_arcs: set[int] = set()  #: arcs failed since the last arc ended (untimed)
+        #: arcs failed since the last arc ended (untimed backends), each with why
+        self._failed_arcs: dict[int, str] = {}
         self._n_delivered = 0
         self._renderer: Any = None
         self.backend: Backend = make_backend(mode, self)
@@ -248,7 +266,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self.backend.reset(bound, int(self.np_random.integers(2**31)))
         self.episode += 1
         self._steps = 0
-        self._failed_arcs = set()
+        self._failed_arcs = {}
         self._n_delivered = int(self.core.delivered.sum())
         return self._observation(), self._info(False)
 
@@ -296,6 +314,9 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
                 info["makespan"] = core.makespan
             info["timeline"] = core.timeline()
             info["stuck"] = stuck
+            info["end"] = self._end(terminated, stuck)
+            if not terminated and self._failed_arcs:
+                info["failure"] = self._failure()
         if self.render_mode == "human":
             self.render()
         return self._observation(), reward, terminated, truncated, info
@@ -327,6 +348,20 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         tb = self.tables
         return bool(busy) and bool({int(tb.act_src_ee[a]), int(tb.act_tgt_ee[a])} & busy)
 
+    def _end(self, terminated: bool, stuck: bool) -> str:
+        """Why the episode ends now (a key of :data:`ENDS`)."""
+        if terminated:
+            return "delivered"
+        if stuck:
+            return "stuck"
+        return "time_limit" if self.core.t >= self.time_limit - TOL else "step_limit"
+
+    def _failure(self) -> str:
+        """The latest motion failure of the arcs masked since then, and how many others."""
+        *_, latest = self._failed_arcs.values()
+        more = len(self._failed_arcs) - 1
+        return latest + (f" (and {more} other failed arc{'s' if more > 1 else ''})" if more else "")
+
     def _advance_backend(self, failed: list[str]) -> float | None:
         """Run an untimed backend to the next end of an arc (or event); the time reached, or
         None when nothing can happen. Failed arcs are undone and named in ``failed``."""
@@ -341,9 +376,10 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             if ok:
                 core.set_end(i, end)
             else:
-                self._failed_arcs.add(int(core.running[i]))
                 _, src, tgt = self.enumeration.arcs[core.running[i]]
-                failed.append(f"{self.enumeration.objects[i]}: {src} -> {tgt}: {why}")
+                text = f"{self.enumeration.objects[i]}: {src} -> {tgt}: {why}"
+                self._failed_arcs[int(core.running[i])] = text
+                failed.append(text)
                 core.abort(i)
         return max(t, core.t)
 
@@ -472,6 +508,39 @@ class RandomFactoryEnv(HandlingEnv):
             self.n_arms, self.n_mobiles, self.n_objects, seed, grasps_per_ee=self.grasps_per_ee
         )
         return self.tables.bind(domain)
+
+
+def episode_end(info: Mapping[str, Any]) -> tuple[str, str | None]:
+    """``(info["end"], info.get("failure"))`` of an episode's last step; ``end`` is
+    ``truncated by a wrapper`` when a wrapper ended the episode before the environment did."""
+    return str(info.get("end", "truncated by a wrapper")), info.get("failure")
+
+
+def no_episode_finished(ends: Sequence[str], failures: Sequence[str | None]) -> str | None:
+    """Why no episode delivered every object, one line, or None when one did.
+
+    ``ends`` and ``failures`` are the episodes' :func:`episode_end`. The ends are counted, the
+    most common first, then the motion failure of the episodes that ended with one (the most
+    common when they differ), e.g. ``no episode finished: 10 of 10 ended at the step limit;
+    motion failed: object3: ...: injected failure (...)`` or ``no episode finished: 6 of 10
+    ended at the time limit, 4 at the step limit; motion failed in 4 (3 different failures),
+    e.g. object3: ...``.
+    """
+    if "delivered" in ends:
+        return None
+    phrases = [(n, ENDS.get(end, end)) for end, n in Counter(ends).most_common()]
+    if not phrases:
+        return "no episode finished"
+    (n, first), *rest = phrases
+    text = f"no episode finished: {n} of {len(ends)} ended {first}"
+    text += "".join(f", {n} {phrase}" for n, phrase in rest)
+    failed = Counter(f for f in failures if f)
+    if failed:
+        k = sum(failed.values())
+        text += "; motion failed" + (f" in {k}" if k < len(ends) else "")
+        text += f" ({len(failed)} different failures), e.g." if len(failed) > 1 else ":"
+        text += f" {failed.most_common(1)[0][0]}"
+    return text
 
 
 def default_time_limit(domain: Domain) -> float:

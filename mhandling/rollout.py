@@ -6,7 +6,8 @@ Format ``mhandling-demos/1`` (numpy only, no HDF5): a folder with
   episode; episode ``k`` is reset with ``seed + k``), ``observation_space`` and
   ``action_space`` (their ``repr``), ``n_actions``, ``wait_action``, and per episode
   ``file``, ``seed``, ``steps``, ``return``, ``terminated``, ``truncated``, ``makespan`` [s]
-  (``null`` when not terminated);
+  (``null`` when not terminated), ``end`` and ``failure`` (the last step's ``info["end"]`` and
+  ``info.get("failure")``, :mod:`mhandling.gym_env`; ``null`` when there is none);
 * ``episode_0000.npz``, ... one per episode (:func:`numpy.savez_compressed`) with
   ``observations`` (``T + 1`` x obs, float32: every observation, the last one included),
   ``actions`` (``T``, int64), ``action_masks`` (``T`` x n_actions, bool: the mask seen before
@@ -45,6 +46,8 @@ class Episode:
     terminated: bool
     truncated: bool
     makespan: float | None
+    end: str | None = None  #: the last step's ``info["end"]`` (None: not recorded)
+    failure: str | None = None  #: the last step's ``info.get("failure")``
 
     @property
     def steps(self) -> int:
@@ -85,6 +88,8 @@ def run_episode(
     env: gym.Env[Any, Any], act: Callable[[np.ndarray], int], seed: int | None
 ) -> Episode:
     """Run one episode from ``env.reset(seed=seed)``, recording what it saw and did."""
+    from mhandling.gym_env import episode_end
+
     base: Any = env.unwrapped
     obs, info = env.reset(seed=seed)
     observations, actions, masks, rewards = [obs], [], [], []
@@ -104,6 +109,7 @@ def run_episode(
         bool(terminated),
         bool(truncated),
         info.get("makespan"),
+        *episode_end(info),
     )
 
 
@@ -161,6 +167,8 @@ def write_rollouts(
                     "terminated": ep.terminated,
                     "truncated": ep.truncated,
                     "makespan": ep.makespan,
+                    "end": ep.end,
+                    "failure": ep.failure,
                 }
             )
             if progress is not None:
@@ -169,6 +177,15 @@ def write_rollouts(
         return meta
     finally:
         env.close()
+
+
+def unfinished(meta: dict[str, Any]) -> str | None:
+    """Why no episode of a demonstration folder's ``metadata.json`` finished, one line
+    (:func:`~mhandling.gym_env.no_episode_finished`); None when one did."""
+    from mhandling.gym_env import no_episode_finished
+
+    eps = meta["episodes"]
+    return no_episode_finished([e["end"] for e in eps], [e["failure"] for e in eps])
 
 
 def load_episodes(folder: str | Path) -> Iterator[Episode]:
@@ -187,4 +204,6 @@ def load_episodes(folder: str | Path) -> Iterator[Episode]:
                 bool(data["terminated"]),
                 bool(data["truncated"]),
                 entry["makespan"],
+                entry.get("end"),
+                entry.get("failure"),
             )

@@ -15,6 +15,7 @@ from mhandling.baselines.errors import BaselineConfigError, RunError
 from mhandling.baselines.evaluate import EVAL_SEED, evaluate
 from mhandling.baselines.train import TrainingInterrupted, latest_checkpoint, train
 from tests.test_bad_input import run
+from tests.test_env import deadlock_domain
 
 ENV = "TwoArmsOneMobile-v0"
 RESULT_ENVS = (
@@ -108,6 +109,22 @@ def test_bad_arguments_exit_2(
     assert code == 2 and fragment in err and "Traceback" not in err
 
 
+def test_evaluate_exits_1_with_the_reason_when_no_episode_finished(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    report = tmp_path / "eval.json"
+    args = ["evaluate", "random", str(deadlock_domain(tmp_path)), "--episodes", "3"]
+    code, stdout, err = run([*args, "--json", str(report)], capsys, monkeypatch)
+    assert code == 1, (stdout, err)
+    assert "makespan none finished, success 0.00" in stdout  # the figures are still printed
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert lines == [
+        "no episode finished: 3 of 3 ended stuck (no arc could start, nothing to wait for)"
+    ]
+    data = json.loads(report.read_text())  # and written
+    assert data["ends"] == ["stuck"] * 3 and data["failures"] == [None] * 3
+
+
 def test_evaluate_a_folder_that_is_not_a_run(tmp_path: Path) -> None:
     with pytest.raises(RunError, match=r"neither model\.zip nor a checkpoint"):
         evaluate(tmp_path, ENV, episodes=1)
@@ -142,9 +159,12 @@ def test_train_and_evaluate_smoke(
         capsys,
         monkeypatch,
     )
-    assert code == 0, err
     assert f"on mhandling/{ENV} (abstract, 2 episodes)" in stdout and "decisions/s" in stdout
-    data = json.loads(report.read_text())
+    data = json.loads(report.read_text())  # written whether or not an episode finished
+    if data["success_rate"] > 0:
+        assert code == 0, err
+    else:  # a few hundred steps may not be enough
+        assert code == 1 and err.strip().startswith("no episode finished: 2 of 2 ended "), err
     for key in ("makespan_mean", "makespan_std", "success_rate", "invalid_action_rate"):
         assert key in data
     assert data["episodes"] == 2 and data["seed"] == EVAL_SEED and data["decisions_per_second"] > 0
@@ -259,3 +279,20 @@ def test_compare_writes_table_and_plot(
     assert json.loads((out / "evaluations" / ENV / "dqn.json").read_text())["episodes"] == 2
     assert (tmp_path / "pol" / f"bc_{ENV}" / "model.zip").is_file()
     assert not (tmp_path / "pol" / f"dqn_{ENV}").exists()
+
+
+def test_compare_exits_1_when_the_expert_finishes_no_episode(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)  # the domain's relative name is its folder in the comparison
+    deadlock_domain(tmp_path)
+    args = ["compare", "deadlock.json", "--episodes", "1", "--steps", "64", "--algo", "dqn"]
+    code, stdout, err = run([*args, "--out", "cmp", "--runs", "runs"], capsys, monkeypatch)
+    assert code == 1, (stdout, err)
+    rows = list(csv.DictReader((tmp_path / "cmp" / "comparison.csv").open()))
+    assert [r["policy"] for r in rows] == ["expert", "greedy", "random", "dqn"]  # written first
+    assert (tmp_path / "cmp" / "comparison.png").is_file()
+    assert err.strip().splitlines()[-1] == (
+        "expert on deadlock.json (abstract): no episode finished: 1 of 1 ended stuck "
+        "(no arc could start, nothing to wait for)"
+    )

@@ -54,7 +54,8 @@ def test_committed_policy_reproduces_the_table(
     monkeypatch.setattr(sys, "argv", args)
     with pytest.raises(SystemExit) as exc:
         main()
-    assert exc.value.code in (0, None), capsys.readouterr().err
+    finished = float(row["success_rate"]) > 0  # else: exit 1, the JSON written all the same
+    assert int(exc.value.code or 0) == (0 if finished else 1), capsys.readouterr().err
     got = json.loads(out.read_text())
     assert got["seed"] == stated["seed"]
     assert got["success_rate"] == pytest.approx(float(row["success_rate"]), abs=0.005)

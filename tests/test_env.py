@@ -19,7 +19,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import mhandling
 from mhandling.domain import Domain
 from mhandling.env_errors import EnvConfigError
-from mhandling.gym_env import HandlingEnv, RandomFactoryEnv
+from mhandling.gym_env import HandlingEnv, RandomFactoryEnv, no_episode_finished
 from mhandling.plan import ObjectPlan, Plan, Status, Step
 from mhandling.registration import BUNDLED_ENVS, env_ids
 from mhandling.validate import validate_plan
@@ -272,14 +272,25 @@ def test_random_masked_episodes_keep_the_planner_rules(tmp_path) -> None:
 def test_time_limit_truncates_without_a_makespan() -> None:
     env = HandlingEnv("two_arms_two_mobiles", time_limit=5.0)
     info, *_ = expert_episode(env)
-    assert env.core.t == 5.0 and not info["stuck"]
-    assert "makespan" not in info and "timeline" in info
-    assert "makespan" not in info and "timeline" in info
+    assert env.core.t == 5.0 and not info["stuck"] and info["end"] == "time_limit"
+    assert "makespan" not in info and "timeline" in info and "failure" not in info
 
 
-def test_stuck_episode_is_truncated(tmp_path) -> None:
-    """Two objects that need each other's holder: nothing can happen, the episode ends."""
-    from mhandling.domain import Arc, Domain, EndEffector, ObjectSpec, State, Workspace
+def test_step_limit_truncates_and_says_so() -> None:
+    env = HandlingEnv("two_arms_two_mobiles", max_steps=3)
+    env.reset(seed=0)
+    for _ in range(2):
+        *_, trunc, info = env.step(env.wait_action)
+        assert not trunc and "end" not in info  # only the last step says how it ended
+    *_, trunc, info = env.step(env.wait_action)
+    assert trunc and not info["stuck"] and info["end"] == "step_limit"
+    assert "failure" not in info  # abstract mode: no motion fails
+
+
+def deadlock_domain(folder: Path) -> Path:
+    """A domain JSON in ``folder`` whose two objects need each other's holder: every episode
+    ends stuck at its first step."""
+    from mhandling.domain import Arc, EndEffector, ObjectSpec, State, Workspace
 
     a, b = State("A", "g", "w"), State("B", "g", "w")
     domain = Domain(
@@ -291,19 +302,43 @@ def test_stuck_episode_is_truncated(tmp_path) -> None:
             ObjectSpec("y", 0.0, b, a, (Arc(b, a, 1.0),)),
         ),
     )
-    domain.dump(tmp_path / "d.json")
-    env = HandlingEnv(str(tmp_path / "d.json"))
+    domain.dump(folder / "deadlock.json")
+    return folder / "deadlock.json"
+
+
+def test_stuck_episode_is_truncated(tmp_path) -> None:
+    """Two objects that need each other's holder: nothing can happen, the episode ends."""
+    env = HandlingEnv(str(deadlock_domain(tmp_path)))
     env.reset(seed=0)
     mask = env.action_masks()
     assert mask.tolist() == [False, False, True]  # never all false
     _, _, term, trunc, info = env.step(env.wait_action)
     assert info["invalid"] and trunc and not term and info["stuck"]
+    assert info["end"] == "stuck" and "failure" not in info
+
+
+def test_no_episode_finished_counts_the_ends_and_names_the_motion_failure() -> None:
+    assert no_episode_finished(["stuck", "delivered"], [None, None]) is None
+    assert no_episode_finished(["stuck"] * 2, [None, None]) == (
+        "no episode finished: 2 of 2 ended stuck (no arc could start, nothing to wait for)"
+    )
+    broken = "o1: A -> B: move KL o1 @w at 1.00 s: injected failure (ee=KL,after=0,times=0)"
+    assert no_episode_finished(["step_limit"] * 2, [broken] * 2) == (
+        f"no episode finished: 2 of 2 ended at the step limit; motion failed: {broken}"
+    )
+    other = "o2: A -> B: move KL o2 @w at 3.00 s: KL: no path within 1 s"
+    ends = ["time_limit", "step_limit", "step_limit", "time_limit", "time_limit"]
+    assert no_episode_finished(ends, [None, broken, other, other, None]) == (
+        "no episode finished: 3 of 5 ended at the time limit, 2 at the step limit; "
+        f"motion failed in 3 (2 different failures), e.g. {other}"
+    )
 
 
 def test_info_carries_the_timeline_of_holds() -> None:
     env = HandlingEnv("dual_arm_table")
     info, *_ = expert_episode(env)
     timeline = info["timeline"]
+    assert info["end"] == "delivered" and not info["stuck"] and "failure" not in info
     assert set(timeline) == {e.name for e in env.domain.end_effectors}
     for obj in env.domain.objects:  # every object ends held forever by its goal holder
         ends = [e for o, _, e in timeline[obj.goal.ee] if o == obj.name]

@@ -1,15 +1,23 @@
 """Arcs whose motion fails in the simulated modes: they fail at once when nothing will clear
-the way, and the environment masks them until the scene changes."""
+the way, the environment masks them until the scene changes, and an episode that ends with
+them masked says why; evaluations and comparisons that finish nothing say so."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
-from mhandling.baselines.compare import Row, add_evaluation, read_table, write_tables
+from mhandling.baselines.compare import (
+    Row,
+    add_evaluation,
+    expert_failure,
+    read_table,
+    write_tables,
+)
 from mhandling.baselines.errors import RunError
-from mhandling.baselines.evaluate import Evaluation
+from mhandling.baselines.evaluate import Evaluation, evaluate
 from mhandling.gym_env import HandlingEnv
 from mhandling.plan import Step
 from mhandling.resources import bundled_scenarios
@@ -63,6 +71,56 @@ def test_a_failed_arc_is_masked_and_refused_until_another_arc_ends() -> None:
     while env.core.moving.any():
         env.step(env.wait_action)
     assert k not in env._failed_arcs
+
+
+def test_an_episode_ended_after_a_failed_motion_says_why_in_its_last_info() -> None:
+    """The left arm's side grasp of object3 hits the objects in front (a motion error, not an
+    injected one); the step limit comes before any other arc has ended."""
+    env = HandlingEnv("two_arms_two_mobiles", mode="kinematic", max_steps=4)
+    env.reset(seed=0)
+    env.step(env.wait_action)  # the objects are released at 1 s
+    env.step(_action(env, *BEHIND))
+    *_, trunc, info = env.step(env.wait_action)
+    assert not trunc and info["failed"] and "failure" not in info  # named where it happens
+    _, _, term, trunc, info = env.step(env.wait_action)
+    assert trunc and not term and info["end"] == "step_limit" and not info["stuck"]
+    obj, source, target = BEHIND
+    assert info["failure"].startswith(f"{obj}: {source} -> {target}: ")
+    assert " KL " in info["failure"] and (
+        "object1" in info["failure"] or "object2" in info["failure"]
+    )
+
+
+def test_a_broken_arm_makes_the_evaluation_say_no_episode_finished_and_why() -> None:
+    """KL is the only arm at the left table: with every motion of it failing, no object moves,
+    and each episode runs to its step limit on refused actions."""
+    ev = evaluate(
+        "random", "TwoArmsTwoMobiles-v0", episodes=2, mode="kinematic",
+        env_kwargs={"failures": ["ee=KL,times=0"], "max_steps": 50},
+    )  # fmt: skip
+    assert ev.success_rate == 0.0 and ev.ends == ("step_limit", "step_limit")
+    assert all(f and "move KL " in f and "injected failure (ee=KL" in f for f in ev.failures)
+    assert ev.failure is not None
+    assert ev.failure.startswith(
+        "no episode finished: 2 of 2 ended at the step limit; motion failed"
+    )
+    assert "injected failure (ee=KL,after=0,times=0)" in ev.failure
+
+
+def test_a_comparison_fails_when_the_expert_finishes_no_episode() -> None:
+    def row(policy: str, mode: str, makespan: float | None) -> Row:
+        ev = _evaluation("A-v0", mode, makespan)
+        if makespan is None:
+            ev = replace(ev, ends=("stuck", "stuck"), failures=(None, None))
+        return Row("A-v0", policy, mode, ev, None, None, None, "")
+
+    weak = [row("expert", "abstract", 20.0), row("ppo", "abstract", None)]
+    assert expert_failure(weak) is None  # a baseline may finish nothing
+    broken = [*weak, row("expert", "kinematic", None)]
+    assert expert_failure(broken) == (
+        "expert on A-v0 (kinematic): no episode finished: 2 of 2 ended stuck "
+        "(no arc could start, nothing to wait for)"
+    )
 
 
 def _evaluation(env: str, mode: str, makespan: float | None) -> Evaluation:

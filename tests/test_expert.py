@@ -15,7 +15,7 @@ from mhandling.gym_env import RandomFactoryEnv
 from mhandling.plan import Status
 from mhandling.registration import env_ids
 from mhandling.rollout import load_episodes, write_rollouts
-from tests.test_env import domain_envs, expert_episode
+from tests.test_env import deadlock_domain, domain_envs, expert_episode
 
 ENV_IDS = env_ids()
 
@@ -85,6 +85,7 @@ def test_rollouts_are_written_and_read_back(tmp_path) -> None:
     assert len(episodes) == 2
     for ep, entry in zip(episodes, meta["episodes"], strict=True):
         assert ep.terminated and not ep.truncated and ep.makespan == 37.0
+        assert (ep.end, ep.failure) == ("delivered", None) == (entry["end"], entry["failure"])
         assert ep.observations.shape == (ep.steps + 1, meta_obs_dim(meta))
         assert ep.action_masks.shape == (ep.steps, meta["n_actions"])
         assert ep.action_masks[np.arange(ep.steps), ep.actions].all()
@@ -106,11 +107,26 @@ def test_rollout_command(tmp_path) -> None:
     out = tmp_path / "demos"
     result = runner.invoke(
         app,
-        ["rollout", "RandomFactory-v0", "--policy", "random", "--episodes", "3", "--out", str(out)],
+        ["rollout", "RandomFactory-v0", "--policy", "expert", "--episodes", "3", "--out", str(out)],
     )
-    assert result.exit_code == 0, result.output
-    assert "3 episodes of mhandling/RandomFactory-v0 (random)" in result.output
+    assert result.exit_code == 0, result.output  # (random finishes few: it would exit 1)
+    assert "3 episodes of mhandling/RandomFactory-v0 (expert)" in result.output
+    assert ": 3 finished" in " ".join(result.output.split())
     assert len(list(out.glob("episode_*.npz"))) == 3
+
+
+def test_rollout_command_exits_1_with_the_reason_when_no_episode_finished(tmp_path) -> None:
+    out = tmp_path / "demos"
+    cmd = ["rollout", str(deadlock_domain(tmp_path)), "--policy", "random", "--episodes", "2"]
+    result = CliRunner().invoke(app, [*cmd, "--out", str(out)])
+    assert result.exit_code == 1, result.output
+    assert ": 0 finished" in " ".join(result.stdout.split())  # the summary is still printed
+    assert result.stderr.strip().splitlines() == [
+        "no episode finished: 2 of 2 ended stuck (no arc could start, nothing to wait for)"
+    ]
+    meta = json.loads((out / "metadata.json").read_text())  # the folder is written first
+    assert [(e["end"], e["failure"]) for e in meta["episodes"]] == [("stuck", None)] * 2
+    assert len(list(out.glob("episode_*.npz"))) == 2
 
 
 def test_rollout_command_in_kinematic_mode(tmp_path) -> None:

@@ -16,6 +16,10 @@ factories; on ``RandomFactory-v0`` the generalization is reported without a targ
 training episodes, a moving mean over up to 50, against the expert's makespan as a line), and
 ``evaluations/<Env>/<policy>.json``. With ``save_policies`` the MaskablePPO and behaviour
 cloning models are copied to ``<save_policies>/<algo>_<Env>/`` (model, config, curves).
+
+A baseline that finishes no episode is a row like any other ("no success"); the expert that
+finishes none, on an environment in any mode, means that the factory or its simulation is
+broken: :func:`expert_failure` says so, and ``mhandling compare`` then exits with status 1.
 """
 
 from __future__ import annotations
@@ -119,8 +123,24 @@ class _EnvRows:
         row = Row(self.env, policy, mode, ev, ratio, train_steps, train_seconds, target, curve)
         self.rows.append(row)
         made = row.cells()["makespan_mean"] or "-"
-        self.log(f"{self.env} {policy} ({mode}): makespan {made}, success {ev.success_rate:.2f}")
+        why = f" ({ev.failure})" if ev.failure else ""
+        self.log(
+            f"{self.env} {policy} ({mode}): makespan {made}, success {ev.success_rate:.2f}{why}"
+        )
         return row
+
+
+def expert_failure(rows: Sequence[Row]) -> str | None:
+    """Why a comparison failed, one line: the expert finished no episode on an environment (in
+    some mode), e.g. ``expert on TwoArmsTwoMobiles-v0 (kinematic): no episode finished: ...``,
+    several joined by ``; ``; None when the expert finished an episode everywhere (the other
+    policies may finish none)."""
+    failed = [
+        f"expert on {r.env} ({r.mode}): {r.evaluation.failure}"
+        for r in rows
+        if r.policy == "expert" and r.evaluation.failure
+    ]
+    return "; ".join(failed) or None
 
 
 def save_policy(run: Path, dest: Path) -> None:

@@ -9,7 +9,9 @@ seed draws the factory.
 Figures (:class:`Evaluation`): the makespan [s] of the episodes that delivered every object
 (mean and population standard deviation; ``None`` when none did), the success rate (episodes
 terminated with every object delivered), the invalid-action rate (refused actions over all
-decisions) and decisions per second (policy and environment together, wall time on one core).
+decisions) and decisions per second (policy and environment together, wall time on one core);
+per episode how it ended (``info["end"]`` and ``info.get("failure")``, :mod:`mhandling.gym_env`),
+from which :attr:`Evaluation.failure` says why no episode finished.
 """
 
 from __future__ import annotations
@@ -46,10 +48,23 @@ class Evaluation:
     decisions_per_second: float
     decisions: int
     makespans: tuple[float | None, ...]  #: per episode, ``None`` when it did not finish
+    ends: tuple[str, ...] = ()  #: per episode, its ``info["end"]``
+    failures: tuple[str | None, ...] = ()  #: per episode, its ``info.get("failure")``
+
+    @property
+    def failure(self) -> str | None:
+        """Why no episode finished, one line (:func:`~mhandling.gym_env.no_episode_finished`);
+        None when one did."""
+        from mhandling.gym_env import no_episode_finished
+
+        if self.success_rate > 0:
+            return None
+        return no_episode_finished(self.ends, self.failures)
 
     def dump(self) -> dict[str, Any]:
         data = asdict(self)
-        data["makespans"] = list(self.makespans)
+        for key in ("makespans", "ends", "failures"):
+            data[key] = list(data[key])
         return data
 
     def write(self, path: str | Path) -> None:
@@ -68,6 +83,7 @@ def evaluate(
     """Run ``policy`` (a name or a saved policy, :func:`~mhandling.baselines.policies.make_policy`)
     for ``episodes`` episodes of ``env_id`` from seed ``EVAL_SEED + seed``."""
     from mhandling.baselines.policies import NAMED_POLICIES, find_saved, make_policy
+    from mhandling.gym_env import episode_end
     from mhandling.rollout import make_env
 
     if episodes < 1:
@@ -91,6 +107,7 @@ def evaluate(
         first = EVAL_SEED + seed
         act = make_policy(policy, env, first)
         makespans: list[float | None] = []
+        ends: list[tuple[str, str | None]] = []
         decisions = invalid = 0
         elapsed = 0.0
         for k in range(episodes):
@@ -104,6 +121,7 @@ def evaluate(
                 done = terminated or truncated
             elapsed += time.perf_counter() - t0
             makespans.append(float(info["makespan"]) if terminated else None)
+            ends.append(episode_end(info))
         done_ms = np.array([m for m in makespans if m is not None], dtype=float)
         name = env.spec.id if env.spec is not None else env_id
     finally:
@@ -124,4 +142,6 @@ def evaluate(
         decisions_per_second=decisions / elapsed if elapsed > 0 else float("inf"),
         decisions=decisions,
         makespans=tuple(makespans),
+        ends=tuple(end for end, _ in ends),
+        failures=tuple(failure for _, failure in ends),
     )
