@@ -1,6 +1,7 @@
 """A fresh install works: the wheel, built from this checkout and installed with the lock into a
-new virtual environment, runs the main job from outside the repository (no file of the
-checkout is used). Slow: it installs the whole scientific stack (a few minutes)."""
+new virtual environment, passes `mhandling doctor` and runs the main job from outside the
+repository (no file of the checkout is used). Slow: it installs the whole scientific stack
+(about a minute with a warm pip cache, several without)."""
 
 from __future__ import annotations
 
@@ -97,6 +98,11 @@ def test_the_wheel_runs_the_main_job_in_a_new_venv(tmp_path: Path) -> None:
     }
     assert located[1] == locked["mujoco"]
     mhandling = str(venv / "bin" / "mhandling")
+    _run([mhandling, "doctor", "--json", "doctor.json"], cwd=work, timeout=300)
+    doctor = json.loads((work / "doctor.json").read_text())
+    assert Path(doctor["lock_file"]).is_relative_to(venv)  # the lock shipped in the wheel
+    assert doctor["warnings"] == [] and doctor["gl"]["egl"]["works"]
+    assert all(p["status"] == "ok" for p in doctor["packages"]), doctor["packages"]
     _run([mhandling, "run", "two_arms_two_mobiles", "--json", "run.json"], cwd=work, timeout=1200)
     report = json.loads((work / "run.json").read_text())
     assert report["delivered"] == ["object1", "object2", "object3"]
