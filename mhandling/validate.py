@@ -1,7 +1,13 @@
 """The rules a plan must keep (V1 to V3), checked against its domain.
 
 * V0: every object of the domain appears in the plan exactly once, planned or skipped with a
-  reason; no other object appears.
+  reason; no other object appears. An object is skipped only when no path could deliver it:
+  its graph has no path from its initial to its goal state that avoids the arcs a kinematic
+  check rejected (given, or named by its reason) and the end-effectors held to capacity
+  forever, either at its turn (the objects before it in the queue, the plan's ``queue`` or
+  its order, in their final holders, those after it in their initial ones) or after the whole
+  plan (every other object in its final holder: its goal holder, or its initial one when
+  skipped).
 * V1: each planned object's steps go from its initial state to its goal state along arcs of its
   own graph, each lasting exactly its arc's duration, the first starting no earlier than the
   object's release and each no earlier than the end of the one before.
@@ -21,12 +27,19 @@ Times are compared with a tolerance of 1 µs (plans are written to the microseco
 from __future__ import annotations
 
 import math
+import re
+from collections import Counter
+from collections.abc import Iterable, Mapping
 
-from mhandling.domain import Domain
-from mhandling.plan import Plan, Status, Step, holds_of
+from mhandling.domain import Domain, ObjectSpec, State
+from mhandling.plan import ObjectPlan, Plan, Status, Step, holds_of
 from mhandling.timeline import INF, Hold
 
 TOL = 1e-6
+#: how a skip reason names the arcs the kinematic check rejected (mhandling.planner)
+REJECTED = "once the arcs rejected by the checker are removed ("
+#: a skip reason for an object of more arcs than the checker may reject
+TOO_MANY = re.compile(r"more than (\d+) arcs rejected by the checker")
 
 
 def fmt(t: float) -> str:
@@ -37,10 +50,20 @@ def fmt(t: float) -> str:
     return "0" if text in ("", "-0") else text
 
 
-def validate_plan(plan: Plan, domain: Domain) -> list[str]:
-    """Every violation of rules V0 to V3, one message each; an empty list for a valid plan."""
+def validate_plan(
+    plan: Plan,
+    domain: Domain,
+    rejected: Mapping[str, Iterable[tuple[State, State]]] | None = None,
+) -> list[str]:
+    """Every violation of rules V0 to V3, one message each; an empty list for a valid plan.
+
+    ``rejected`` maps objects to the arcs a kinematic check rejected while planning (the
+    keys ``(source, target)``), which a skipped object may not use; without it, the arcs its
+    reason names are taken.
+    """
     errors: list[str] = []
     errors += _check_objects(plan, domain)
+    errors += _check_skips(plan, domain, rejected or {})
     holds: list[Hold] = []
     for op in plan.objects:
         if op.status is not Status.PLANNED:
@@ -81,6 +104,85 @@ def _check_objects(plan: Plan, domain: Domain) -> list[str]:
     for name in sorted(known - seen):
         errors.append(f"{name}: missing from the plan (neither planned nor skipped)")
     return errors
+
+
+def _check_skips(
+    plan: Plan, domain: Domain, rejected: Mapping[str, Iterable[tuple[State, State]]]
+) -> list[str]:
+    """V0: each skipped object has no path that its turn, or the end of the plan, leaves open
+    (see the module docstring)."""
+    objects = {o.name: o for o in domain.objects}
+    entries: dict[str, ObjectPlan] = {}
+    for op in plan.objects:
+        if op.name in objects:
+            entries.setdefault(op.name, op)
+    queue = plan.extra.get("queue")
+    if not (isinstance(queue, list) and sorted(map(str, queue)) == sorted(entries)):
+        queue = list(entries)  # planned in plan order (FIFO) when the plan does not say
+    final = Counter(final_holder(objects[n], op) for n, op in entries.items())
+    capacity = {e.name: e.capacity for e in domain.end_effectors}
+    before: Counter[str] = Counter()  # final holders of the objects before in the queue
+    after = Counter(objects[name].initial.ee for name in queue)  # initial holders of the rest
+    errors = []
+    for name in queue:
+        obj, op = objects[name], entries[name]
+        after[obj.initial.ee] -= 1
+        if op.status is Status.SKIPPED and op.reason:
+            arcs = set(rejected.get(name, ()))
+            turn = {e for e, cap in capacity.items() if before[e] + after[e] >= cap}
+            path = _open_path(obj, turn, op.reason, arcs)
+            others = final - Counter([obj.initial.ee])  # every other object where it ends
+            last = {e for e, cap in capacity.items() if others[e] >= cap}
+            if path is not None and _open_path(obj, last, op.reason, arcs) is not None:
+                errors.append(
+                    f"{name}: skipped ({op.reason}), but a path of {len(path)} arc(s) of its "
+                    f"graph takes it from {obj.initial} to {obj.goal} through end-effectors "
+                    "not held to capacity forever"
+                    + (f", starting {path[0][0]} -> {path[0][1]}" if path else "")
+                )
+        before[final_holder(obj, op)] += 1
+    return errors
+
+
+def final_holder(obj: ObjectSpec, op: ObjectPlan) -> str:
+    """The end-effector that holds ``obj`` at the end of a plan: its goal holder when it is
+    planned, its initial one when it is skipped."""
+    return (obj.goal if op.status is Status.PLANNED else obj.initial).ee
+
+
+def _open_path(
+    obj: ObjectSpec, full: set[str], reason: str, rejected: set[tuple[State, State]]
+) -> list[tuple[State, State]] | None:
+    """A path of ``obj``'s graph from its initial to its goal state that enters no
+    end-effector of ``full`` (its initial one excepted) and uses no rejected arc: those the
+    checker rejected, or those ``reason`` names; None when there is none."""
+    named = reason.partition(REJECTED)[2].removesuffix(")")
+    if named:
+        texts = set(named.split(", "))
+        rejected = rejected | {a.key for a in obj.arcs if str(a) in texts}
+    limit = TOO_MANY.search(reason)
+    if limit is not None and max(len(obj.arcs), len(rejected)) > int(limit.group(1)):
+        return None  # the checker may have rejected that many: the claim is possible
+    succ: dict[State, list[State]] = {}
+    for a in obj.arcs:
+        if a.key not in rejected and (a.target.ee == obj.initial.ee or a.target.ee not in full):
+            succ.setdefault(a.source, []).append(a.target)
+    came: dict[State, State | None] = {obj.initial: None}
+    todo = [obj.initial]
+    while todo and obj.goal not in came:
+        s = todo.pop()
+        for t in succ.get(s, ()):
+            if t not in came:
+                came[t] = s
+                todo.append(t)
+    if obj.goal not in came:
+        return None
+    path = []
+    s = obj.goal
+    while (prev := came[s]) is not None:
+        path.append((prev, s))
+        s = prev
+    return path[::-1]
 
 
 def _check_path(name: str, steps: tuple[Step, ...], domain: Domain) -> list[str]:

@@ -221,3 +221,103 @@ def test_declared_makespan_must_match() -> None:
     data["makespan"] = 10.0
     problems = validate_plan(plan_from_json(data, "<memory>"), domain)
     assert problems == ["plan: makespan 10 is not the last delivery at 35.201"]
+
+
+# ----------------------------------------------------------------- skipped objects
+
+
+def _one_table_goal() -> Domain:
+    """Two parts from table A (w0) to table B (w1, capacity 1), carried by robot R straight
+    from w0 to w1 or by a second route, through table C at w2."""
+    travel = {(a, b): 1.0 for a in ("w0", "w1", "w2") for b in ("w0", "w1", "w2") if a != b}
+    ees = (
+        EndEffector("A", "table", False, 2),
+        EndEffector("R", "robot", True, 1, "w0", travel),
+        EndEffector("B", "table", False, 1),
+        EndEffector("C", "table", False, 1),
+    )
+    a, b, c = State("A", "g", "w0"), State("B", "g", "w1"), State("C", "g", "w2")
+    r0, r1, r2 = State("R", "g", "w0"), State("R", "g", "w1"), State("R", "g", "w2")
+    arcs = (
+        Arc(a, r0, 1.0),
+        Arc(r0, r1, 2.0),
+        Arc(r0, r2, 1.0),
+        Arc(r2, c, 1.0),
+        Arc(c, r2, 1.0),
+        Arc(r2, r1, 1.0),
+        Arc(r1, b, 1.0),
+    )
+    objs = tuple(ObjectSpec(f"p{i}", 0.0, a, b, arcs) for i in range(2))
+    return Domain("one_table_goal", ees, tuple(Workspace(w) for w in ("w0", "w1", "w2")), objs)
+
+
+def _skip_all(plan: Plan, reason: str | None = "x") -> Plan:
+    objects = tuple(ObjectPlan(o.name, Status.SKIPPED, (), reason) for o in plan.objects)
+    return dataclasses.replace(plan, objects=objects, commands=())
+
+
+def test_v0_an_object_skipped_although_a_path_delivers_it_is_invalid() -> None:
+    domain = load_domain_json(EXAMPLES / "domain.json")
+    plan = plan_domain(domain)
+    assert not plan.skipped
+    problems = validate_plan(_skip_all(plan), domain)
+    assert len(problems) == len(domain.objects)  # one per object, naming it
+    for obj, p in zip(domain.objects, problems, strict=True):
+        assert p.startswith(f"{obj.name}: skipped (x), but a path of ") and str(obj.goal) in p
+    # random factories: every object a plan delivers could not have been skipped alone
+    domain, plan = _busy_plan()
+    for op in plan.planned:
+        alone = _replace(plan, op.name, (), status=Status.SKIPPED, reason="no reason")
+        assert any(
+            p.startswith(f"{op.name}: skipped (no reason), but")
+            for p in validate_plan(alone, domain)
+        )
+
+
+def test_v0_an_object_whose_goal_is_full_forever_may_be_skipped() -> None:
+    domain = _one_table_goal().check()
+    plan = plan_domain(domain)
+    assert [o.status for o in plan.objects] == [Status.PLANNED, Status.SKIPPED]
+    assert validate_plan(plan, domain) == []  # B holds p0 forever: p1 cannot go
+    # the other way round is a valid plan too: p1 first (as a queue may say), p0 blocked
+    p0, p1 = plan.objects
+    swapped = dataclasses.replace(
+        plan,
+        objects=(
+            dataclasses.replace(p1, status=Status.PLANNED, steps=p0.steps, reason=None),
+            dataclasses.replace(p0, status=Status.SKIPPED, steps=(), reason=p1.reason),
+        ),
+    )
+    assert validate_plan(swapped, domain) == []
+    # with room for both, skipping p1 is not justified any more
+    roomy = Domain(
+        domain.scenario,
+        tuple(
+            dataclasses.replace(e, capacity=2) if e.name == "B" else e for e in domain.end_effectors
+        ),
+        domain.workspaces,
+        domain.objects,
+    ).check()
+    (problem,) = validate_plan(plan, roomy)
+    assert problem.startswith("p1: skipped (every path needs an end-effector")
+    assert "from A/g@w0 to B/g@w1" in problem
+
+
+def test_v0_arcs_rejected_by_the_checker_justify_a_skip_when_named() -> None:
+    domain = _one_table_goal().with_objects((_one_table_goal().objects[0],)).check()
+    obj = domain.objects[0]
+    direct = (State("R", "g", "w0"), State("R", "g", "w1"))
+    detour = (State("R", "g", "w2"), State("R", "g", "w1"))
+
+    def reject(o: ObjectSpec, steps: tuple[Step, ...]) -> tuple[State, State] | None:
+        return next((s.key for s in steps if s.key in (direct, detour)), None)
+
+    plan = plan_domain(domain, checker=reject)
+    (op,) = plan.objects
+    assert op.status is Status.SKIPPED and "rejected by the checker are removed" in op.reason
+    assert validate_plan(plan, domain) == []  # the reason names the two arcs
+    vague = _skip_all(plan, "the kinematic check said no")
+    (problem,) = validate_plan(vague, domain)
+    assert problem.startswith(f"{obj.name}: skipped (the kinematic check said no), but a path")
+    assert validate_plan(vague, domain, {obj.name: [direct, detour]}) == []
+    assert validate_plan(vague, domain, {obj.name: [direct]}) != []  # the detour is open
