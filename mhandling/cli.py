@@ -98,10 +98,12 @@ def graph(
     json_out: Annotated[Path, typer.Option("--json", help="Where to write the domain JSON.")],
 ) -> None:
     """Write the planning domain (end-effectors, workspaces, each object's graph) as JSON."""
+    from mhandling import jsonout
     from mhandling.inputs import load_input
 
     loaded = load_input(input)
-    _write(json_out, loaded.domain.dump)
+    text = jsonout.dumps(loaded.domain.to_json(), loaded.source)
+    _write(json_out, lambda p: p.write_text(text))
     arcs = sum(len(o.arcs) for o in loaded.domain.objects)
     console.print(
         f"{loaded.domain.scenario}: {len(loaded.domain.end_effectors)} end-effectors, "
@@ -186,6 +188,7 @@ def plan(
     from mhandling.order import BACKENDS, ORDERS, check_limits
     from mhandling.planner import TIMINGS
     from mhandling.solve import ALL_PLANNERS, solve
+    from mhandling.validate import checked_json
 
     _check_choice(planner, ALL_PLANNERS, "--planner")
     _check_choice(order, ORDERS, "--order")
@@ -219,10 +222,14 @@ def plan(
             checker=checker,
             backend=backend,
         )
+    seconds = time.perf_counter() - t0
+    rejected: dict[str, list] = {}
+    for rejection in checker.rejections if checker is not None else ():
+        rejected.setdefault(rejection.obj, []).append(rejection.arc)
+    text = checked_json(result, domain, loaded.source, rejected)  # refused before any output
     if checker is not None:
         for rejection in checker.rejections:
             console.print(str(rejection), highlight=False, markup=False, soft_wrap=True)
-    seconds = time.perf_counter() - t0
     how = planner if planner == "cpsat" else f"{planner}, order {order}"
     table = Table(title=f"{domain.scenario}: planner {how}, makespan {result.makespan:.3f} s")
     for col in ("object", "status", "start [s]", "delivered [s]", "steps", "reason"):
@@ -254,7 +261,7 @@ def plan(
                 soft_wrap=True,
             )
     if json_out is not None:
-        _write(json_out, result.dump)
+        _write(json_out, lambda p: p.write_text(text))
         console.print(f"plan -> {json_out}")
 
 

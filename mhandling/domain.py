@@ -26,6 +26,7 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
+from mhandling import jsonout
 from mhandling.errors import DomainError, InputError, read_text
 
 DOMAIN_FORMAT = "mhandling-domain/1"
@@ -233,7 +234,8 @@ class Domain:
         }
 
     def dump(self, path: str | Path) -> None:
-        Path(path).write_text(json.dumps(self.to_json(), indent=1) + "\n")
+        """Write the domain as strict JSON (no NaN or Infinity; :mod:`mhandling.jsonout`)."""
+        jsonout.write(path, self.to_json())
 
 
 def _all_pairs(travel: Mapping[tuple[str, str], float]) -> dict[tuple[str, str], float]:

@@ -44,6 +44,16 @@ class DatabaseError(InputError):
     """A file given as a compiled configuration database is not one of ours."""
 
 
+class OutputError(InputError):
+    """An output that would not be valid, made from an input that allows no valid one: a
+    number that strict JSON cannot hold (NaN, an infinity), or a plan whose times are too
+    large for the microsecond precision of the plan format.
+
+    The message names the input (or the output file), the entry of the output and the problem,
+    as ``FILE: ENTRY: PROBLEM``; nothing is written.
+    """
+
+
 def read_text(path: str | Path, error: type[InputError]) -> str:
     """The text of a file that must not be empty; every defect becomes ``error(path, "", ...)``."""
     source = str(path)

@@ -12,7 +12,6 @@ Times are in seconds from the start of the plan.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -20,6 +19,7 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
+from mhandling import jsonout
 from mhandling.domain import Arc, State, read_json
 from mhandling.errors import PlanFormatError
 from mhandling.timeline import INF, Hold
@@ -186,7 +186,9 @@ class Plan:
         return out
 
     def dump(self, path: str | Path) -> None:
-        Path(path).write_text(json.dumps(self.to_json(), indent=1) + "\n")
+        """Write the plan as strict JSON (:mod:`mhandling.jsonout`; the command line writes
+        it checked, :func:`mhandling.validate.checked_json`)."""
+        jsonout.write(path, self.to_json())
 
 
 def holds_of(initial_ee: str, name: str, steps: Iterable[Step]) -> list[Hold]:

@@ -29,6 +29,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from mhandling import jsonout
 from mhandling.env_errors import EnvConfigError
 
 DEMO_FORMAT = "mhandling-demos/1"
@@ -173,7 +174,7 @@ def write_rollouts(
             )
             if progress is not None:
                 progress(k)
-        (folder / "metadata.json").write_text(json.dumps(meta, indent=1) + "\n")
+        jsonout.write(folder / "metadata.json", meta)
         return meta
     finally:
         env.close()

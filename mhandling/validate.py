@@ -22,17 +22,24 @@
   from time 0 (its initial state) is exempt: the end-effector starts where that object is.
 
 Times are compared with a tolerance of 1 µs (plans are written to the microsecond).
+
+:func:`checked_json` is how a plan is written: as strict JSON, and only when the plan read back
+from that JSON keeps the rules (a plan whose times are too large for the microsecond, or hold a
+non-finite number, is refused with :class:`~mhandling.errors.OutputError`).
 """
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from collections import Counter
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 
+from mhandling import jsonout
 from mhandling.domain import Domain, ObjectSpec, State
-from mhandling.plan import ObjectPlan, Plan, Status, Step, holds_of
+from mhandling.errors import OutputError
+from mhandling.plan import ObjectPlan, Plan, Status, Step, holds_of, plan_from_json
 from mhandling.timeline import INF, Hold
 
 TOL = 1e-6
@@ -40,6 +47,8 @@ TOL = 1e-6
 REJECTED = "once the arcs rejected by the checker are removed ("
 #: a skip reason for an object of more arcs than the checker may reject
 TOO_MANY = re.compile(r"more than (\d+) arcs rejected by the checker")
+#: times [s] from which a double no longer keeps the microsecond (its spacing is 1e-6 at 2**33)
+PRECISE_TIME = 2.0**32
 
 
 def fmt(t: float) -> str:
@@ -257,3 +266,63 @@ def _check_travel(domain: Domain, ee: str, home: str | None, holds: list[Hold]) 
                 )
         free_at, free_ws = h.end, h.release_ws
     return errors
+
+
+# --------------------------------------------------------------------------- writing
+
+
+def checked_json(
+    plan: Plan,
+    domain: Domain,
+    source: str,
+    rejected: Mapping[str, Iterable[tuple[State, State]]] | None = None,
+) -> str:
+    """The plan file's text (strict JSON), once the plan read back from it is valid.
+
+    ``source`` names the input the plan was made from in messages; ``rejected`` is as for
+    :func:`validate_plan`.
+
+    Raises:
+        OutputError: ``source: ENTRY: PROBLEM``: a time or another number of the plan that is
+            not finite, or a plan that breaks a rule once written to the microsecond and read
+            back (times too large for that precision, or a plan invalid already).
+    """
+    for entry, t in _times(plan):
+        if not math.isfinite(t):
+            raise OutputError(source, entry, f"time {t} is not a finite number; not written")
+    text = jsonout.dumps(plan.to_json(), source)
+    problems = validate_plan(plan_from_json(json.loads(text), source), domain, rejected)
+    if problems:
+        latest = max(abs(t) for t in (*(t for _, t in _times(plan)), *_durations(domain)))
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        why = (
+            f"times up to {latest:.4g} s (of the plan or its domain) do not keep the "
+            "microsecond of the plan format"
+            if latest >= PRECISE_TIME
+            else "the plan would be invalid"
+        )
+        raise OutputError(source, "plan", f"{why}: {problems[0]}{more}; not written")
+    return text
+
+
+def _times(plan: Plan) -> Iterator[tuple[str, float]]:
+    """``(entry, time)`` of every time a plan file holds (the makespan, derived, last)."""
+    for i, op in enumerate(plan.objects):
+        for j, step in enumerate(op.steps):
+            yield f"objects[{i}] ({op.name}).steps[{j}].start", step.start
+            yield f"objects[{i}] ({op.name}).steps[{j}].end", step.end
+    for i, command in enumerate(plan.commands):
+        yield f"commands[{i}].start", command.start
+        for j, action in enumerate(command.actions):
+            yield f"commands[{i}].actions[{j}].start", action.start
+            yield f"commands[{i}].actions[{j}].end", action.end
+    yield "makespan", plan.makespan
+
+
+def _durations(domain: Domain) -> Iterator[float]:
+    """Every release, arc duration and listed travel time [s] of a domain."""
+    for o in domain.objects:
+        yield o.release
+        yield from (a.duration for a in o.arcs)
+    for e in domain.end_effectors:
+        yield from e.travel.values()

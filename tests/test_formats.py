@@ -169,3 +169,101 @@ def test_cli_commands_write_what_they_promise(
     code, out = run(["plan", "two_arms_two_mobiles"], capsys, monkeypatch)
     assert " 19) " in out and " 20) " not in out
     assert "grasp object1 using M1, ungrasp object1 from KL" in out
+
+
+# ----------------------------------------------------------------- strict, valid outputs
+
+
+def _scaled(tmp_path: Path, key: str, value: float, first_only: bool = True) -> Path:
+    """two_arms_two_mobiles with ``key`` of the first end-effector that has it (or of every
+    one) set to ``value``."""
+    import yaml
+
+    data = yaml.safe_load(bundled_scenarios()["two_arms_two_mobiles"].read_text())
+    for ee in data["end_effectors"]:
+        if key in ee:
+            ee[key] = value
+            if first_only:
+                break
+    path = tmp_path / f"{key}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "first_only", "entry", "problem"),
+    [
+        # an infinite lower bound (a NaN gap) used to be written as Infinity and NaN
+        ("move_overhead", 1.0e308, True, "lower_bound", "inf is not a finite number"),
+        # 2e20 s handlings: 2e20 + 1 == 2e20, steps lasted 0 s once planned and written
+        ("handling_time", 1.0e20, True, "plan", "do not keep the microsecond"),
+        # every travel overflows: objects were skipped although their graph has a path
+        ("move_overhead", 1.0e308, False, "plan", "do not keep the microsecond"),
+    ],
+)
+def test_a_plan_its_json_cannot_hold_is_refused_and_not_written(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    key: str,
+    value: float,
+    first_only: bool,
+    entry: str,
+    problem: str,
+) -> None:
+    from tests.test_bad_input import expect_error
+
+    source = _scaled(tmp_path, key, value, first_only)
+    out = tmp_path / "plan.json"
+    line = expect_error(
+        ["plan", str(source), "--json", str(out)],
+        [f"error: {source}: {entry}: ", problem, "not written"],
+        capsys,
+        monkeypatch,
+    )
+    assert not out.exists(), line
+
+
+def test_plan_files_are_strict_json_checked_as_read_back(tmp_path: Path) -> None:
+    import dataclasses
+    import math
+
+    from mhandling import jsonout
+    from mhandling.errors import OutputError
+    from mhandling.validate import checked_json
+
+    domain = load_input("two_arms_two_mobiles").domain
+    plan = plan_domain(domain)
+    text = checked_json(plan, domain, "two_arms_two_mobiles")
+    assert text == json.dumps(plan.to_json(), indent=1) + "\n"  # valid plans: as before
+    plan.dump(tmp_path / "p.json")
+    assert (tmp_path / "p.json").read_text() == text
+    # a time that is not finite, or a bound that is not, names its entry
+    op = plan.objects[1]
+    last = dataclasses.replace(op.steps[-1], end=math.inf)
+    broken = dataclasses.replace(
+        plan, objects=(plan.objects[0], dataclasses.replace(op, steps=(*op.steps[:-1], last)))
+    )
+    with pytest.raises(OutputError) as info:
+        checked_json(broken, domain, "src.yaml")
+    assert str(info.value) == (
+        f"src.yaml: objects[1] (object2).steps[{len(op.steps) - 1}].end: time inf is not a "
+        "finite number; not written"
+    )
+    nan_gap = dataclasses.replace(plan, extra={**plan.extra, "gap": math.nan})
+    with pytest.raises(OutputError, match=r"^src\.yaml: gap: nan is not a finite number"):
+        checked_json(nan_gap, domain, "src.yaml")
+    with pytest.raises(OutputError, match=r"p2\.json: gap: nan"):
+        nan_gap.dump(tmp_path / "p2.json")
+    assert not (tmp_path / "p2.json").exists()
+    with pytest.raises(OutputError, match=r"^x: a\[1\]\.b: -inf is not a finite number"):
+        jsonout.dumps({"a": [1.0, {"b": -math.inf}]}, "x")
+    # an invalid plan is not written either (here: a step cut short)
+    first = plan.objects[0]
+    short = dataclasses.replace(first.steps[0], end=first.steps[0].end - 0.5)
+    cut = dataclasses.replace(
+        plan,
+        objects=(dataclasses.replace(first, steps=(short, *first.steps[1:])), *plan.objects[1:]),
+    )
+    with pytest.raises(OutputError, match=r"^src\.yaml: plan: the plan would be invalid: object1"):
+        checked_json(cut, domain, "src.yaml")

@@ -16,7 +16,6 @@ from which :attr:`Evaluation.failure` says why no episode finished.
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -24,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from mhandling import jsonout
 from mhandling.baselines.errors import RunError
 
 #: First seed of the evaluation episodes; training seeds must stay below it.
@@ -68,7 +68,7 @@ class Evaluation:
         return data
 
     def write(self, path: str | Path) -> None:
-        Path(path).write_text(json.dumps(self.dump(), indent=1) + "\n")
+        jsonout.write(path, self.dump())
 
 
 def evaluate(

@@ -439,7 +439,7 @@ def _render_in_child(
             "height": height,
             "show_workspaces": show_workspaces,
         }
-        (folder / "request.json").write_text(json.dumps(request))
+        (folder / "request.json").write_text(json.dumps(request, allow_nan=False))
         env = dict(os.environ)
         env["MUJOCO_GL"] = backend
         env.pop("PYOPENGL_PLATFORM", None)  # the backend's module sets the matching one

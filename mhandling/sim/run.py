@@ -132,15 +132,22 @@ def run_scenario(
 
     Raises:
         RunModeError: ``mode`` is not one of :data:`MODES`.
+        OutputError: A plan that its JSON cannot hold (times beyond the microsecond).
     """
     check_mode(mode)
     check_dispatch(dispatch)
+    from mhandling.sim.cartesian import domain_of
+    from mhandling.validate import checked_json
+
+    domain = domain_of(scenario)
     from mhandling.sim.render import ensure_gl
 
     ensure_gl()
     from mhandling.sim.cartesian import plan_with_kinematics
 
     planned = plan_with_kinematics(scenario)
+    plan, _, removed = planned
+    checked_json(plan, domain, scenario.source, {o: [a.key for a in r] for o, r in removed.items()})
     return _execute(
         scenario,
         planned,
@@ -328,6 +335,8 @@ def run_command(
             "not a database or domain JSON, which hold no geometry"
         )
     scenario = loaded.scenario
+    from mhandling.validate import checked_json
+
     if video is not None:
         _check_writable(video)
     if json_out is not None:
@@ -346,6 +355,10 @@ def run_command(
     plan = planned[0]
     if plan.skipped:
         raise UndeliverableError(scenario.source, plan, checker.rejections)
+    rejected: dict[str, list[Any]] = {}
+    for r in checker.rejections:
+        rejected.setdefault(r.obj, []).append(r.arc)
+    checked_json(plan, loaded.domain, loaded.source, rejected)  # the plan of the report
     total = sum(len(c.actions) for c in plan.commands)
     console.print(
         f"{scenario.name}: planned {len(plan.planned)} object(s), skipped {len(plan.skipped)}, "
