@@ -13,7 +13,8 @@ The environment (:class:`mhandling.gym_env.HandlingEnv`) decides which arcs star
   executor's busy end-effectors (a releasing arm drawing back, a mobile robot giving way)
   are blocked for new arcs. When nothing runs, the clock jumps to the next event.
 * Failure rules (``failures``, :mod:`mhandling.sim.failures`) are handed to the executor,
-  seeded per episode.
+  seeded per episode; one that can never fire in the factory (an unknown end-effector, object
+  or arc) is refused at ``make``.
 * :class:`PhysicsBackend` (mode ``physics``): the same, with the executor's world a
   :class:`mhandling.sim.physics.PhysicsWorld` (actuators tracking the trajectories through
   ``mj_step``, weld grasps, objects resting under gravity).
@@ -108,12 +109,14 @@ class KinematicBackend:
             raise ModeUnavailableError(
                 f"mode {self.mode!r} needs a scenario with a scene; {env.source} has none"
             )
-        from mhandling.sim.failures import FailureSpecError, parse_rule
+        from mhandling.sim.cartesian import domain_of
+        from mhandling.sim.failures import FailureSpecError, check_rules, parse_rule
 
         self.env = env
         self.dt = dt
         try:
             self.rules = tuple(parse_rule(text) for text in env.failures)
+            check_rules(self.rules, domain_of(env.scenario))
         except FailureSpecError as exc:
             raise EnvConfigError(f"failures: {exc}") from exc
         self.scene = build_scene(env.scenario)

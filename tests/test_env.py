@@ -370,6 +370,11 @@ def test_info_carries_the_timeline_of_holds() -> None:
         ("mhandling/RandomFactory-v0", {"n_arms": 2.5}, "n_arms"),
         ("mhandling/RandomFactory-v0", {"speed": 2}, "unknown argument"),
         ("mhandling/Assembly-v0", {"colour": "red"}, "unknown argument"),
+        (
+            "mhandling/DualArmTable-v0",
+            {"mode": "kinematic", "failures": ["ee=GHOST,times=0"]},
+            "unknown end-effector 'GHOST'",
+        ),
     ],
 )
 def test_bad_arguments_fail_at_make(env_id: str, kwargs: dict, message: str) -> None:

@@ -12,6 +12,9 @@ import pytest
 import yaml
 from rich.console import Console
 
+from mhandling.env_errors import EnvConfigError
+from mhandling.gym_env import HandlingEnv
+from mhandling.inputs import load_input
 from mhandling.plan import ActionType, Plan, Step
 from mhandling.resources import bundled_scenarios
 from mhandling.scenario import Scenario, scenario_from_dict
@@ -26,8 +29,10 @@ from mhandling.sim.execute import (
 from mhandling.sim.failures import (
     FailureInjector,
     FailureRule,
+    FailureRuleError,
     FailureSpecError,
     arc_text,
+    check_rules,
     parse_rule,
 )
 from mhandling.sim.run import run_command
@@ -111,6 +116,55 @@ def test_bad_failure_rules_are_refused_with_the_reason(text: str, problem: str) 
     with pytest.raises(FailureSpecError) as info:
         parse_rule(text)
     assert problem in str(info.value) and repr(text) in str(info.value)
+
+
+KL_TAKES = "table_left/bottom@left_table -> KL/top@left_table"
+
+
+@pytest.mark.parametrize(
+    ("text", "fragments"),
+    [
+        ("ee=GHOST,times=0", ["unknown end-effector 'GHOST'", "known: table_left, KL, M1, M2"]),
+        ("object=nobody", ["unknown object 'nobody'", "known: object1, object2, object3"]),
+        ("arc=KL/top@left_table->M1/bottom@nowhere", ["unknown arc", "written like"]),
+        (f"object=object1,arc={KL_TAKES.replace('KL/top', 'KR/top')}", ["object1's graph"]),
+        ("ee=table_left,times=0", ["'table_left' is not movable", "movable: KL, M1, M2, KR"]),
+        (f"ee=M2,arc={KL_TAKES}", [f"M2 makes no motion for arc '{KL_TAKES}'", "never fires"]),
+    ],
+)
+def test_failure_rules_that_can_never_fire_are_refused_with_the_known_names(
+    text: str, fragments: list[str]
+) -> None:
+    domain = load_input("two_arms_two_mobiles").domain
+    rule = parse_rule(text)
+    with pytest.raises(FailureRuleError) as info:
+        check_rules([rule], domain)
+    assert str(info.value).startswith(f"failure rule {str(rule)!r}: ")
+    for fragment in fragments:
+        assert fragment in str(info.value)
+    assert isinstance(info.value, FailureSpecError)
+
+
+def test_failure_rules_that_can_fire_are_accepted_and_executors_check_them() -> None:
+    domain = load_input("two_arms_two_mobiles").domain
+    fine = ["ee=M1,times=0", "object=object2,probability=0.5,times=0", f"arc={KL_TAKES}"]
+    check_rules([parse_rule(t) for t in [*fine, "ee=KR,object=object1"]], domain)
+    _, scene = _planned("two_arms_two_mobiles")
+    with pytest.raises(FailureRuleError, match="unknown object 'nobody'"):
+        Executor(scene, failures=iter([FailureRule(object="nobody", times=0)]))
+
+
+def test_the_run_command_and_the_environments_refuse_a_rule_that_never_fires(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    expect_error(
+        ["run", "two_arms_two_mobiles", "--fail", "ee=GHOST,times=0"],
+        ["error: failure rule 'ee=GHOST,after=0,times=0': unknown end-effector 'GHOST'"],
+        capsys,
+        monkeypatch,
+    )
+    with pytest.raises(EnvConfigError, match=r"failures: failure rule 'object=nobody.*known: "):
+        HandlingEnv("dual_arm_table", mode="kinematic", failures=["object=nobody"])
 
 
 def test_the_run_command_refuses_a_bad_failure_rule_with_status_2(

@@ -118,7 +118,7 @@ from mhandling.sim.cartesian import (
     goal_pose,
     grasp_point,
 )
-from mhandling.sim.failures import FailureInjector, FailureRule
+from mhandling.sim.failures import FailureInjector, FailureRule, check_rules
 from mhandling.sim.ik import PENETRATION as MOTION_PENETRATION
 from mhandling.sim.motion import (
     BASE_HEADROOM,
@@ -493,7 +493,6 @@ class Executor:
         self.world: World = (
             world if world is not None else KinematicWorld(scene, scene.data_at_home())
         )
-        self.injector = FailureInjector(failures, seed)
         self.replanning = replan
         self.planner = planner
         if dispatch not in DISPATCH:
@@ -503,6 +502,9 @@ class Executor:
         self.progress = progress
         self.on_step = on_step
         self.domain = domain_of(scene.scenario)
+        rules = tuple(failures)
+        check_rules(rules, self.domain)
+        self.injector = FailureInjector(rules, seed)
         self.t = 0.0
         self.nsteps = 0
         # where things are, in the planner's terms

@@ -9,7 +9,10 @@ its random draws come from its own seeded generator, so a run is reproducible.
 Rules are written on the command line as ``key=value`` lists separated by commas, for example
 ``ee=M1,after=3`` (M1's next motion from t = 3 s on fails, once), ``ee=M1,times=0`` (M1 is
 out of order: all its motions fail) or ``object=object2,probability=0.5,times=0`` (every
-motion for object2 fails with probability 0.5); see :func:`parse_rule`.
+motion for object2 fails with probability 0.5); see :func:`parse_rule`. :func:`check_rules`
+refuses a rule that can never fire in a factory: one that names an unknown end-effector, object
+or arc, an end-effector that makes no motions (a table), or a combination that no motion
+matches (an object whose graph has no arc of that end-effector).
 
 Times in seconds.
 """
@@ -18,15 +21,24 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mhandling.errors import MhandlingError
 from mhandling.plan import Action, Step
 
+if TYPE_CHECKING:
+    from mhandling.domain import Arc, Domain
+
 
 class FailureSpecError(MhandlingError):
     """A failure rule that cannot be read."""
+
+
+class FailureRuleError(FailureSpecError):
+    """A failure rule that can never fire in its factory: it names an end-effector, object or
+    arc the factory does not have, or what no motion can match."""
 
 
 @dataclass(frozen=True)
@@ -133,3 +145,73 @@ def parse_rule(text: str) -> FailureRule:
     return FailureRule(
         fields.get("ee"), fields.get("object"), fields.get("arc"), after, probability, times
     )
+
+
+#: at most this many names are listed as known in a message
+LISTED = 12
+
+
+def _known(names: Iterable[str]) -> str:
+    names = list(names)
+    more = f", ... ({len(names) - LISTED} more)" if len(names) > LISTED else ""
+    return ", ".join(names[:LISTED]) + more
+
+
+def check_rules(rules: Iterable[FailureRule], domain: Domain) -> None:
+    """Refuse the rules that can never fire in ``domain``.
+
+    Only movable end-effectors make motions (a taker's move to the object and a giver's or
+    carrier's move with it), each for a step of its object's graph whose source or target it
+    holds; a rule fires on such motions only.
+
+    Raises:
+        FailureRuleError: ``failure rule 'RULE': PROBLEM``, naming the unknown end-effector,
+            object or arc with the known ones, or why nothing matches.
+    """
+    ees = {e.name: e for e in domain.end_effectors}
+    objects = {o.name: o for o in domain.objects}
+    for rule in rules:
+
+        def fail(problem: str, rule: FailureRule = rule) -> FailureRuleError:
+            return FailureRuleError(f"failure rule {str(rule)!r}: {problem}")
+
+        if rule.ee is not None:
+            if rule.ee not in ees:
+                raise fail(
+                    f"unknown end-effector {rule.ee!r} in {domain.scenario} (known: {_known(ees)})"
+                )
+            if not ees[rule.ee].movable:
+                raise fail(
+                    f"end-effector {rule.ee!r} is not movable: it makes no motions, so the "
+                    f"rule never fires (movable: {_known(e for e in ees if ees[e].movable)})"
+                )
+        if rule.object is not None and rule.object not in objects:
+            raise fail(
+                f"unknown object {rule.object!r} in {domain.scenario} (known: {_known(objects)})"
+            )
+        chosen = [objects[rule.object]] if rule.object is not None else list(objects.values())
+        arcs = [a for o in chosen for a in o.arcs]
+        if rule.arc is not None:
+            arcs = [a for a in arcs if str(a) == rule.arc]
+            if not arcs:
+                whose = f"{rule.object}'s graph" if rule.object is not None else "any graph"
+                example = next((str(a) for o in chosen for a in o.arcs), None)
+                raise fail(
+                    f"unknown arc {rule.arc!r}: not an arc of {whose} in {domain.scenario}"
+                    + (f" (arcs are written like {example!r})" if example else "")
+                )
+        if not any(_moves(a, rule.ee, ees) for a in arcs):
+            mover = rule.ee or "a robot"
+            if rule.arc is not None:
+                what = f"{mover} makes no motion for arc {rule.arc!r}"
+            elif rule.object is not None:
+                what = f"{rule.object}'s graph has no arc that {mover} moves"
+            else:
+                what = f"no object's graph has an arc that {mover} moves"
+            raise fail(f"{what}, so the rule never fires")
+
+
+def _moves(arc: Arc, ee: str | None, ees: dict) -> bool:
+    """Whether a motion of ``ee`` (of any end-effector when None) serves ``arc``."""
+    holders = {arc.source.ee, arc.target.ee}
+    return any(ees[e].movable for e in holders if ee is None or e == ee)

@@ -132,14 +132,17 @@ def run_scenario(
 
     Raises:
         RunModeError: ``mode`` is not one of :data:`MODES`.
+        FailureRuleError: A failure rule that can never fire in the scenario.
         OutputError: A plan that its JSON cannot hold (times beyond the microsecond).
     """
     check_mode(mode)
     check_dispatch(dispatch)
     from mhandling.sim.cartesian import domain_of
+    from mhandling.sim.failures import check_rules
     from mhandling.validate import checked_json
 
     domain = domain_of(scenario)
+    check_rules(failures, domain)
     from mhandling.sim.render import ensure_gl
 
     ensure_gl()
@@ -335,8 +338,10 @@ def run_command(
             "not a database or domain JSON, which hold no geometry"
         )
     scenario = loaded.scenario
+    from mhandling.sim.failures import check_rules
     from mhandling.validate import checked_json
 
+    check_rules(failures, loaded.domain)
     if video is not None:
         _check_writable(video)
     if json_out is not None:
