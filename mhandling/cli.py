@@ -3,9 +3,9 @@
 INPUT is a bundled scenario name (``mhandling scenarios``), a scenario YAML file, a compiled
 configuration database (``.db``) or a domain JSON file. Bad input ends with one line naming the
 file, the entry and the problem, and exit status 2; ``validate`` exits with 1 for a plan that
-breaks a rule, ``run`` when an object is not delivered, ``evaluate`` and ``rollout`` when no
-episode finished and ``compare`` when the expert finished none (after writing their output,
-with the reason as one line on stderr).
+breaks a rule, ``run`` when an object is not delivered or something collided, ``evaluate`` and
+``rollout`` when no episode finished and ``compare`` when the expert finished none (after
+writing their output, with the reason as one line on stderr).
 """
 
 from __future__ import annotations
@@ -425,7 +425,8 @@ def run(
     ] = None,
 ) -> None:
     """Plan with the kinematic check, execute the plan in MuJoCo (replanning after failed
-    motions) and report the run; exit 0 when every object is delivered, 1 otherwise."""
+    motions) and report the run; exit 0 when every object is delivered without a collision,
+    1 otherwise (the collisions listed); a failure rule that can never fire is bad input."""
     from mhandling.sim.failures import parse_rule
 
     failures = tuple(parse_rule(f) for f in fail or ())

@@ -17,6 +17,7 @@ from mhandling.errors import MhandlingError
 from mhandling.resources import bundled_scenarios
 from mhandling.scenario import Scenario, load_scenario, scenario_from_dict
 from mhandling.sim import execute
+from mhandling.sim import run as run_module
 from mhandling.sim.cartesian import plan_with_kinematics
 from mhandling.sim.execute import execute_kinematic
 from mhandling.sim.run import (
@@ -30,12 +31,15 @@ from mhandling.sim.video import VideoRecorder, expected_frames
 DT = 0.02
 
 
+def _one_object_data() -> dict:
+    data = yaml.safe_load(bundled_scenarios()["two_arms_two_mobiles"].read_text())
+    data["objects"] = data["objects"][:1]
+    return data
+
+
 def _one_object() -> Scenario:
     """``two_arms_two_mobiles`` with only object1 in the queue (about 25 s simulated)."""
-    path = bundled_scenarios()["two_arms_two_mobiles"]
-    data = yaml.safe_load(path.read_text())
-    data["objects"] = data["objects"][:1]
-    return scenario_from_dict(data, str(path))
+    return scenario_from_dict(_one_object_data(), str(bundled_scenarios()["two_arms_two_mobiles"]))
 
 
 def test_a_run_is_recorded_at_a_fixed_frame_rate(tmp_path: Path) -> None:
@@ -136,6 +140,28 @@ def test_run_command_exits_1_when_an_object_is_not_delivered(
     skipped = [a for a in report["timeline"]["actions"] if a["skipped"]]
     assert skipped and all(a["object"] == "object1" for a in skipped)
     assert "undelivered 1" in buf.getvalue()
+
+
+def test_run_command_exits_1_on_a_collision_and_lists_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # every contact of object1 counts (not only those deeper than 5 mm): it is delivered, but
+    # it touches its tables and M1's tray while it is handed over, two collisions in all
+    monkeypatch.setattr(execute, "PENETRATION", -1e-3)
+    monkeypatch.setattr(run_module, "LISTED", 1)
+    path = tmp_path / "one.yaml"
+    path.write_text(yaml.safe_dump(_one_object_data()))
+    out = tmp_path / "report.json"
+    buf = io.StringIO()
+    assert run_command(str(path), "kinematic", None, out, Console(file=buf, width=160)) == 1
+    report = json.loads(out.read_text())
+    assert report["delivered"] == ["object1"] and report["undelivered"] == []
+    first, _ = report["collisions"]
+    printed = buf.getvalue()
+    assert "delivered 1, undelivered 0, skipped 0; 2 collision(s)" in printed
+    listed = [line for line in printed.splitlines() if line.startswith("collision ")]
+    assert listed == [f"collision {first}"]  # after the summary (the progress shows each)
+    assert "and 1 more collision(s)" in printed
 
 
 def test_an_object_no_feasible_path_delivers_stops_the_run_with_the_arc_and_cause(

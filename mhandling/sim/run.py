@@ -61,6 +61,8 @@ MODES = ("kinematic", "physics")
 #: control step of the execution [s] (the physics mode steps MuJoCo in substeps of the model's
 #: timestep within it)
 DT = 0.02
+#: collisions listed by ``mhandling run`` (the report has them all)
+LISTED = 10
 
 
 class UndeliverableError(PlanningError):
@@ -316,11 +318,13 @@ def run_command(
     seed: int = 0,
     dispatch: str = "commands",
 ) -> int:
-    """``mhandling run``: plan and execute INPUT, print progress and a summary, write the JSON
-    report and the video. Returns 0 when every object is delivered, 1 otherwise.
+    """``mhandling run``: plan and execute INPUT, print progress and a summary (with the first
+    :data:`LISTED` collisions), write the JSON report and the video. Returns 0 when every
+    object is delivered without a collision, 1 otherwise.
 
     Raises:
-        MhandlingError: Bad input, an unknown or unavailable mode, an unwritable file.
+        MhandlingError: Bad input (a failure rule that can never fire among it), an unknown or
+            unavailable mode, an unwritable file, a plan that its JSON cannot hold.
     """
     from rich.markup import escape
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
@@ -431,8 +435,11 @@ def run_command(
         f"{report['steps']} control steps in {seconds:.1f} s",
         highlight=False,
     )
-    for line in report["collisions"]:
+    collisions = report["collisions"]
+    for line in collisions[:LISTED]:
         console.print(f"collision {line}", highlight=False, markup=False)
+    if len(collisions) > LISTED:
+        console.print(f"and {len(collisions) - LISTED} more collision(s)", highlight=False)
     if video is not None:
         console.print(f"video -> {video}", highlight=False)
     if json_out is not None:
@@ -444,7 +451,7 @@ def run_command(
         except OSError as exc:
             raise PlanningError(f"{json_out}: cannot write ({exc.strerror})") from None
         console.print(f"report -> {json_out}", highlight=False)
-    ok = not report["undelivered"] and not report["skipped"]
+    ok = not report["undelivered"] and not report["skipped"] and not collisions
     return 0 if ok else 1
 
 
