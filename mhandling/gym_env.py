@@ -32,7 +32,8 @@ ended: ``delivered``, ``stuck``, ``time_limit`` or ``step_limit`` (:data:`ENDS`;
 counts first when both are reached). An unfinished episode of the simulated modes that ends
 while arcs are masked because their motion failed also has ``failure``: the latest of those
 failures, ``"<object>: <source> -> <target>: <action> at <t> s: <motion error>"``, followed by
-``" (and N other failed arcs)"`` when there are more.
+``" (and N other failed arcs)"`` when there are more. A ``step`` after the end (or before the
+first ``reset``) raises :class:`gymnasium.error.ResetNeeded`.
 
 **Modes** (:mod:`mhandling.env_backend`): ``abstract`` (durations of the arcs, no MuJoCo);
 ``kinematic`` (each started arc is one step of the MuJoCo executor; its end is the executed
@@ -49,7 +50,8 @@ a scene (random factories, domain files) draw a schematic picture instead (works
 columns, end-effectors as rows). ``human`` opens MuJoCo's passive viewer and needs a display.
 
 Version history: v0, the first (``info["end"]`` and ``info["failure"]`` were added to it
-later; nothing else changed).
+later, and ``ResetNeeded`` for a step after the end, which ran the clock past it before;
+nothing else changed).
 """
 
 from __future__ import annotations
@@ -236,6 +238,8 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self._o_ee = tb.n_states + 4 * n_obj
         self.episode = 0
         self._steps = 0
+        #: why ``step`` needs a reset first (no episode yet, or how it ended); None while running
+        self._ended: str | None = "no episode has started"
         #: arcs failed since the last arc ended (untimed backends), each with why
         self._failed_arcs: dict[int, str] = {}
         self._n_delivered = 0
@@ -266,11 +270,14 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self.backend.reset(bound, int(self.np_random.integers(2**31)))
         self.episode += 1
         self._steps = 0
+        self._ended = None
         self._failed_arcs = {}
         self._n_delivered = int(self.core.delivered.sum())
         return self._observation(), self._info(False)
 
     def step(self, action: Any) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        if self._ended is not None:
+            raise gym.error.ResetNeeded(f"{self._ended}: call reset() before step()")
         a = self._action_index(action)
         core = self.core
         self._steps += 1
@@ -315,6 +322,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             info["timeline"] = core.timeline()
             info["stuck"] = stuck
             info["end"] = self._end(terminated, stuck)
+            self._ended = f"the episode ended {ENDS[info['end']]} at t = {core.t:g} s"
             if not terminated and self._failed_arcs:
                 info["failure"] = self._failure()
         if self.render_mode == "human":

@@ -306,6 +306,33 @@ def deadlock_domain(folder: Path) -> Path:
     return folder / "deadlock.json"
 
 
+@pytest.mark.parametrize("wrapped", [False, True])
+def test_a_step_after_the_end_raises_reset_needed(wrapped: bool) -> None:
+    """Terminated or truncated, an episode takes no more steps (the clock stays at its end)
+    until a reset; nor does one before the first reset. With gym.make's wrappers too."""
+    made = gym.make("mhandling/DualArmTable-v0", max_steps=500)
+    env = made if wrapped else made.unwrapped
+    base = env.unwrapped
+    if not wrapped:  # gym.make's OrderEnforcing says so before the first reset
+        with pytest.raises(gym.error.ResetNeeded, match="no episode has started"):
+            env.step(base.wait_action)
+    info, *_ = expert_episode(env)
+    assert info["end"] == "delivered"
+    end = base.core.t
+    with pytest.raises(gym.error.ResetNeeded, match=r"ended with every object delivered at t = "):
+        env.step(base.wait_action)
+    assert base.core.t == end == info["makespan"]
+    env.reset(seed=1)
+    env.step(base.wait_action)  # a new episode steps again
+    short = gym.make("mhandling/DualArmTable-v0", max_steps=1)
+    short = short if wrapped else short.unwrapped
+    short.reset(seed=0)
+    *_, trunc, info = short.step(short.unwrapped.wait_action)
+    assert trunc and info["end"] == "step_limit"
+    with pytest.raises(gym.error.ResetNeeded, match="ended at the step limit"):
+        short.step(short.unwrapped.wait_action)
+
+
 def test_stuck_episode_is_truncated(tmp_path) -> None:
     """Two objects that need each other's holder: nothing can happen, the episode ends."""
     env = HandlingEnv(str(deadlock_domain(tmp_path)))
