@@ -12,11 +12,14 @@ from __future__ import annotations
 import json
 import sqlite3
 from collections import defaultdict
+from collections.abc import Iterator
 from itertools import permutations
 from pathlib import Path
+from typing import Any
 
+from mhandling.checks import MAX_CAPACITY, MAX_COORD, MAX_DB_BYTES, Reader
 from mhandling.domain import Arc, Domain, EndEffector, ObjectSpec, State, Workspace
-from mhandling.errors import DatabaseError
+from mhandling.errors import DatabaseError, excerpt, one_line
 from mhandling.scenario import Scenario
 
 DB_FORMAT = "mhandling-db/1"
@@ -191,12 +194,19 @@ def open_database(path: str | Path) -> sqlite3.Connection:
     source = str(path)
     p = Path(path)
     try:
+        size = p.stat().st_size
         with p.open("rb") as fh:
             header = fh.read(16)
     except OSError as exc:
         raise DatabaseError(source, "", f"cannot read file ({exc.strerror})") from None
     if header != b"SQLite format 3\x00":
         raise DatabaseError(source, "", "not an SQLite database")
+    if size > MAX_DB_BYTES:
+        raise DatabaseError(
+            source,
+            "",
+            f"database of {size} bytes, larger than the limit of {MAX_DB_BYTES // 2**20} MiB",
+        )
     con = sqlite3.connect(f"file:{p}?mode=ro", uri=True)
     try:
         row = con.execute("SELECT value FROM meta WHERE key = 'format'").fetchone()
@@ -207,7 +217,7 @@ def open_database(path: str | Path) -> sqlite3.Connection:
         con.close()
         found = row[0] if row else None
         raise DatabaseError(
-            source, "meta.format", f"unknown format {found!r}, expected {DB_FORMAT!r}"
+            source, "meta.format", f"unknown format {excerpt(found)}, expected {DB_FORMAT!r}"
         )
     return con
 
@@ -218,58 +228,103 @@ def load_domain_db(path: str | Path) -> Domain:
     try:
         return domain_from_db(con, str(path))
     except sqlite3.DatabaseError as exc:
-        raise DatabaseError(str(path), "", f"damaged database ({exc})") from None
+        raise DatabaseError(str(path), "", f"damaged database ({one_line(str(exc))})") from None
     finally:
         con.close()
 
 
+class _Rows:
+    """The rows of the tables, each value checked like a field of a file (names, flags,
+    capacities, durations), raising :class:`DatabaseError` naming the table, row and column."""
+
+    def __init__(self, con: sqlite3.Connection, source: str) -> None:
+        self.con = con
+        self.r = Reader(source, DatabaseError)
+
+    def rows(
+        self, table: str, columns: str, kinds: str, where: str = "", args: tuple[Any, ...] = ()
+    ) -> Iterator[tuple[Any, ...]]:
+        """``SELECT columns FROM table [where]`` with each value checked by its kind: ``n``
+        name, ``o`` optional name, ``f`` flag (0 or 1), ``c`` capacity, ``d`` duration."""
+        names = [c.strip() for c in columns.split(",")]
+        sql = f"SELECT {columns} FROM {table} {where}"
+        for k, row in enumerate(self.con.execute(sql, args).fetchall()):
+            yield tuple(
+                self._value(v, kind, f"{table} row {k + 1}.{col}")
+                for v, kind, col in zip(row, kinds, names, strict=True)
+            )
+
+    def _value(self, v: Any, kind: str, entry: str) -> Any:
+        r = self.r
+        if kind == "n":
+            return r.name(v, entry)
+        if kind == "o":
+            return r.optional_name(v, entry)
+        if kind == "f":
+            return bool(r.integer(v, entry, minimum=0, maximum=1))
+        if kind == "c":
+            return r.integer(v, entry, minimum=1, maximum=MAX_CAPACITY)
+        if kind == "d":
+            return r.number(v, entry)
+        if kind == "x":
+            return None if v is None else r.number(v, entry, minimum=None, maximum=MAX_COORD)
+        raise ValueError(kind)
+
+
 def domain_from_db(con: sqlite3.Connection, source: str = "<database>") -> Domain:
-    """Build the :class:`Domain` from the tables (``GetInformationFromDB``)."""
-    scenario = con.execute("SELECT value FROM meta WHERE key = 'scenario'").fetchone()[0]
+    """Build the :class:`Domain` from the tables (``GetInformationFromDB``), every value
+    checked first."""
+    db = _Rows(con, source)
+    meta = con.execute("SELECT value FROM meta WHERE key = 'scenario'").fetchone()
+    if meta is None:
+        raise DatabaseError(source, "meta", "no 'scenario' row")
+    scenario = db.r.name(meta[0], "meta.scenario")
     travel: dict[str, dict[tuple[str, str], float]] = defaultdict(dict)
-    for ee, a, b, d in con.execute("SELECT ee, from_ws, to_ws, duration FROM travel"):
+    for ee, a, b, d in db.rows("travel", "ee, from_ws, to_ws, duration", "nnnd"):
         travel[ee][(a, b)] = d
     ees = tuple(
-        EndEffector(name, kind, bool(movable), capacity, home, dict(travel.get(name, {})))
-        for name, kind, movable, capacity, home in con.execute(
-            "SELECT name, kind, movable, capacity, home FROM end_effectors ORDER BY idx"
+        EndEffector(name, kind, movable, capacity, home, dict(travel.get(name, {})))
+        for name, kind, movable, capacity, home in db.rows(
+            "end_effectors", "name, kind, movable, capacity, home", "nnfco", "ORDER BY idx"
         )
     )
     workspaces = tuple(
         Workspace(name, ((x0, y0, z0), (x1, y1, z1)))
-        for name, x0, y0, z0, x1, y1, z1 in con.execute(
-            "SELECT name, xmin, ymin, zmin, xmax, ymax, zmax FROM workspaces ORDER BY idx"
+        for name, x0, y0, z0, x1, y1, z1 in db.rows(
+            "workspaces", "name, xmin, ymin, zmin, xmax, ymax, zmax", "nxxxxxx", "ORDER BY idx"
         )
     )
     displacements: dict[str, list[tuple[str, str, float]]] = defaultdict(list)
-    for ee, a, b, d in con.execute(
-        "SELECT ee, from_ws, to_ws, duration FROM displacements ORDER BY rowid"
+    for ee, a, b, d in db.rows(
+        "displacements", "ee, from_ws, to_ws, duration", "nnnd", "ORDER BY rowid"
     ):
         displacements[ee].append((a, b, d))
     arcs_by_type: dict[str, tuple[Arc, ...]] = {}
-    for (tname,) in con.execute("SELECT name FROM object_types ORDER BY rowid").fetchall():
+    for (tname,) in db.rows("object_types", "name", "n", "ORDER BY rowid"):
         arcs: list[Arc] = []
-        for ee, g in con.execute(
-            "SELECT ee, grasp FROM grasps WHERE object_type = ? ORDER BY rowid", (tname,)
-        ).fetchall():
+        for ee, g in db.rows(
+            "grasps", "ee, grasp", "nn", "WHERE object_type = ? ORDER BY rowid", (tname,)
+        ):
             for a, b, d in displacements.get(ee, ()):
                 arcs.append(Arc(State(ee, g, a), State(ee, g, b), d))
-        for ws, ei, ga, ej, gb, d in con.execute(
-            "SELECT workspace, from_ee, from_grasp, to_ee, to_grasp, duration "
-            "FROM grasp_transitions "
+        for ws, ei, ga, ej, gb, d in db.rows(
+            "grasp_transitions",
+            "workspace, from_ee, from_grasp, to_ee, to_grasp, duration",
+            "nnnnnd",
             "WHERE object_type = ? ORDER BY rowid",
             (tname,),
-        ).fetchall():
+        ):
             arcs.append(Arc(State(ei, ga, ws), State(ej, gb, ws), d))
         arcs_by_type[tname] = tuple(arcs)
     objects = tuple(
         ObjectSpec(
             name, release, State(ie, ig, iw), State(ge, gg, gw), arcs_by_type.get(otype, ()), otype
         )
-        for name, otype, release, ie, ig, iw, ge, gg, gw in con.execute(
-            "SELECT name, type, release, init_ee, init_grasp, init_ws, "
-            "goal_ee, goal_grasp, goal_ws "
-            "FROM objects ORDER BY idx"
+        for name, otype, release, ie, ig, iw, ge, gg, gw in db.rows(
+            "objects",
+            "name, type, release, init_ee, init_grasp, init_ws, goal_ee, goal_grasp, goal_ws",
+            "nndnnnnnn",
+            "ORDER BY idx",
         )
     )
     return Domain(scenario, ees, workspaces, objects).check(source)

@@ -26,7 +26,15 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
-from mhandling.errors import DomainError, InputError, read_text
+from mhandling.checks import (
+    MAX_CAPACITY,
+    MAX_TIME,
+    Reader,
+    check_tree,
+    known,
+    load_json,
+)
+from mhandling.errors import DomainError, InputError, excerpt
 
 DOMAIN_FORMAT = "mhandling-domain/1"
 
@@ -260,65 +268,53 @@ def _all_pairs(travel: Mapping[tuple[str, str], float]) -> dict[tuple[str, str],
 
 
 def check_domain(domain: Domain, source: str) -> None:
-    """Raise :class:`DomainError` naming the entry when the domain is inconsistent."""
+    """Raise :class:`DomainError` naming the entry when the domain is inconsistent: names,
+    references, the two kinds of arcs, durations in ``[0, MAX_TIME]`` and capacities in
+    ``[1, MAX_CAPACITY]``."""
     ees: dict[str, EndEffector] = {}
     for i, e in enumerate(domain.end_effectors):
         entry = f"end_effectors[{i}] ({e.name})"
         if e.name in ees:
-            raise DomainError(source, entry, f"duplicate end-effector name {e.name!r}")
-        if e.capacity < 1:
-            raise DomainError(source, entry, f"capacity must be at least 1, got {e.capacity}")
+            raise DomainError(source, entry, f"duplicate end-effector name {excerpt(e.name)}")
+        if not 1 <= e.capacity <= MAX_CAPACITY:
+            raise DomainError(
+                source,
+                entry,
+                f"capacity must be at least 1 and at most {MAX_CAPACITY}, got {e.capacity}"
+                if e.capacity >= 1
+                else f"capacity must be at least 1, got {e.capacity}",
+            )
         ees[e.name] = e
     wss: set[str] = set()
     for i, w in enumerate(domain.workspaces):
         if w.name in wss:
-            raise DomainError(source, f"workspaces[{i}]", f"duplicate workspace name {w.name!r}")
+            raise DomainError(
+                source, f"workspaces[{i}]", f"duplicate workspace name {excerpt(w.name)}"
+            )
         wss.add(w.name)
     for e in domain.end_effectors:
         entry = f"end_effector {e.name}"
         if e.home is not None and e.home not in wss:
             raise DomainError(
-                source, entry, f"home {e.home!r} is not a workspace ({_choices(wss)})"
+                source, entry, f"home {excerpt(e.home)} is not a workspace ({_choices(wss)})"
             )
         for (a, b), d in e.travel.items():
             for ws in (a, b):
                 if ws not in wss:
-                    raise DomainError(source, f"{entry} travel", f"unknown workspace {ws!r}")
+                    raise DomainError(source, f"{entry} travel", f"unknown workspace {excerpt(ws)}")
             _check_duration(d, source, f"{entry} travel {a}->{b}")
     names: set[str] = set()
+    graphs: dict[int, set[State]] = {}  # objects that share their arcs are checked once
     for i, o in enumerate(domain.objects):
         entry = f"objects[{i}] ({o.name})"
         if o.name in names:
-            raise DomainError(source, entry, f"duplicate object name {o.name!r}")
+            raise DomainError(source, entry, f"duplicate object name {excerpt(o.name)}")
         names.add(o.name)
         _check_duration(o.release, source, f"{entry} release")
-        seen: set[tuple[State, State]] = set()
-        for j, arc in enumerate(o.arcs):
-            aentry = f"{entry} arcs[{j}] ({arc})"
-            for st in (arc.source, arc.target):
-                _check_state(st, ees, wss, source, aentry)
-            _check_duration(arc.duration, source, aentry)
-            if arc.key in seen:
-                raise DomainError(source, aentry, "duplicate arc")
-            seen.add(arc.key)
-            s, t = arc.source, arc.target
-            if s.workspace == t.workspace:
-                if s.ee == t.ee:
-                    raise DomainError(
-                        source, aentry, "an arc inside one workspace must change end-effector"
-                    )
-            else:
-                if s.ee != t.ee or s.grasp != t.grasp:
-                    raise DomainError(
-                        source,
-                        aentry,
-                        "an arc between workspaces must keep its end-effector and grasp",
-                    )
-                if not ees[s.ee].movable:
-                    raise DomainError(
-                        source, aentry, f"end-effector {s.ee} is not movable and cannot displace"
-                    )
-        states = o.states()
+        states = graphs.get(id(o.arcs))
+        if states is None:
+            _check_arcs(o, entry, ees, wss, source)
+            states = graphs[id(o.arcs)] = o.states()
         for label, st in (("initial", o.initial), ("goal", o.goal)):
             _check_state(st, ees, wss, source, f"{entry} {label}")
             if st not in states and o.initial != o.goal:
@@ -327,28 +323,63 @@ def check_domain(domain: Domain, source: str) -> None:
                 )
 
 
+def _check_arcs(
+    o: ObjectSpec, entry: str, ees: Mapping[str, EndEffector], wss: set[str], source: str
+) -> None:
+    seen: set[tuple[State, State]] = set()
+    for j, arc in enumerate(o.arcs):
+        aentry = f"{entry} arcs[{j}] ({arc})"
+        for st in (arc.source, arc.target):
+            _check_state(st, ees, wss, source, aentry)
+        _check_duration(arc.duration, source, aentry)
+        if arc.key in seen:
+            raise DomainError(source, aentry, "duplicate arc")
+        seen.add(arc.key)
+        s, t = arc.source, arc.target
+        if s.workspace == t.workspace:
+            if s.ee == t.ee:
+                raise DomainError(
+                    source, aentry, "an arc inside one workspace must change end-effector"
+                )
+        else:
+            if s.ee != t.ee or s.grasp != t.grasp:
+                raise DomainError(
+                    source,
+                    aentry,
+                    "an arc between workspaces must keep its end-effector and grasp",
+                )
+            if not ees[s.ee].movable:
+                raise DomainError(
+                    source, aentry, f"end-effector {s.ee} is not movable and cannot displace"
+                )
+
+
 def _check_state(
     st: State, ees: Mapping[str, EndEffector], wss: set[str], source: str, entry: str
 ) -> None:
     if st.ee not in ees:
-        raise DomainError(source, entry, f"unknown end-effector {st.ee!r} ({_choices(ees)})")
+        raise DomainError(source, entry, f"unknown end-effector {excerpt(st.ee)} ({_choices(ees)})")
     if st.workspace not in wss:
-        raise DomainError(source, entry, f"unknown workspace {st.workspace!r} ({_choices(wss)})")
+        raise DomainError(
+            source, entry, f"unknown workspace {excerpt(st.workspace)} ({_choices(wss)})"
+        )
     if not st.grasp:
         raise DomainError(source, entry, "empty grasp name")
 
 
 def _check_duration(value: object, source: str, entry: str) -> None:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise DomainError(source, entry, f"duration must be a number, got {value!r}")
+        raise DomainError(source, entry, f"duration must be a number, got {excerpt(value)}")
     if not math.isfinite(value) or value < 0:
-        raise DomainError(source, entry, f"duration must be finite and non-negative, got {value}")
+        raise DomainError(
+            source, entry, f"duration must be finite and non-negative, got {excerpt(value)}"
+        )
+    if value > MAX_TIME:
+        raise DomainError(source, entry, f"duration must be at most {MAX_TIME:g} s, got {value:g}")
 
 
 def _choices(names: Iterable[str]) -> str:
-    names = sorted(names)
-    shown = ", ".join(names[:12]) + (", ..." if len(names) > 12 else "")
-    return f"known: {shown}" if names else "none are defined"
+    return known(names, sort=True)
 
 
 # --------------------------------------------------------------------------- JSON
@@ -356,71 +387,61 @@ def _choices(names: Iterable[str]) -> str:
 
 def load_domain_json(path: str | Path) -> Domain:
     """Read a ``mhandling-domain/1`` file; raise :class:`DomainError` on any defect."""
-    source = str(path)
-    data = read_json(path, DomainError)
-    return domain_from_json(data, source)
+    return domain_from_json(load_json(path, DomainError), str(path))
 
 
 def read_json(path: str | Path, error: type[InputError]) -> Any:
-    """Parse a JSON file, turning every defect into ``error(path, entry, problem)``."""
-    source = str(path)
-    text = read_text(path, error)
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise error(
-            source, f"line {exc.lineno} column {exc.colno}", f"malformed JSON: {exc.msg}"
-        ) from None
+    """Parse a JSON file, turning every defect into ``error(path, entry, problem)`` (kept for
+    callers of earlier releases: :func:`mhandling.checks.load_json` and
+    :func:`mhandling.checks.check_tree`)."""
+    data = load_json(path, error)
+    check_tree(data, str(path), error)
+    return data
 
 
 def domain_from_json(data: Any, source: str) -> Domain:
     """Build a :class:`Domain` from parsed JSON, naming the entry of any defect."""
+    check_tree(data, source, DomainError)
     r = _Reader(source)
     top = r.mapping(data, "")
     fmt = top.get("format")
     if fmt != DOMAIN_FORMAT:
         raise DomainError(
-            source, "format", f"unknown format tag {fmt!r}, expected {DOMAIN_FORMAT!r}"
+            source, "format", f"unknown format tag {excerpt(fmt)}, expected {DOMAIN_FORMAT!r}"
         )
-    scenario = r.string(r.require(top, "scenario", ""), "scenario")
+    scenario = r.name(r.require(top, "scenario", ""), "scenario")
     ees = []
     for i, raw in enumerate(r.seq(r.require(top, "end_effectors", ""), "end_effectors")):
         entry = f"end_effectors[{i}]"
         m = r.mapping(raw, entry)
-        name = r.string(r.require(m, "name", entry), f"{entry}.name")
+        name = r.name(r.require(m, "name", entry), f"{entry}.name")
         entry = f"{entry} ({name})"
-        capacity = m.get("capacity", 1)
-        if isinstance(capacity, bool) or not isinstance(capacity, int):
-            raise DomainError(source, f"{entry}.capacity", f"must be an integer, got {capacity!r}")
-        movable = m.get("movable", False)
-        if not isinstance(movable, bool):
-            raise DomainError(source, f"{entry}.movable", f"must be true or false, got {movable!r}")
-        home = m.get("home")
-        if home is not None:
-            home = r.string(home, f"{entry}.home")
+        capacity = r.integer(
+            m.get("capacity", 1), entry, minimum=1, maximum=MAX_CAPACITY, what="capacity"
+        )
+        movable = r.flag(m.get("movable", False), f"{entry}.movable")
+        home = r.optional_name(m.get("home"), f"{entry}.home")
         travel: dict[tuple[str, str], float] = {}
         for j, t in enumerate(r.seq(m.get("travel", []), f"{entry}.travel")):
-            tm = r.mapping(t, f"{entry}.travel[{j}]")
-            a = r.string(r.require(tm, "from", f"{entry}.travel[{j}]"), f"{entry}.travel[{j}].from")
-            b = r.string(r.require(tm, "to", f"{entry}.travel[{j}]"), f"{entry}.travel[{j}].to")
-            d = r.require(tm, "duration", f"{entry}.travel[{j}]")
-            _check_duration(d, source, f"{entry}.travel[{j}].duration")
+            te = f"{entry}.travel[{j}]"
+            tm = r.mapping(t, te)
+            a = r.name(r.require(tm, "from", te), f"{te}.from")
+            b = r.name(r.require(tm, "to", te), f"{te}.to")
+            d = r.require(tm, "duration", te)
+            _check_duration(d, source, f"{te}.duration")
             travel[(a, b)] = float(d)
-        kind = r.string(m.get("kind", "end_effector"), f"{entry}.kind")
+        kind = r.name(m.get("kind", "end_effector"), f"{entry}.kind")
         ees.append(EndEffector(name, kind, movable, capacity, home, travel))
     wss = []
     for i, raw in enumerate(r.seq(r.require(top, "workspaces", ""), "workspaces")):
-        m = r.mapping(raw, f"workspaces[{i}]")
-        name = r.string(r.require(m, "name", f"workspaces[{i}]"), f"workspaces[{i}].name")
+        entry = f"workspaces[{i}]"
+        m = r.mapping(raw, entry)
+        name = r.name(r.require(m, "name", entry), f"{entry}.name")
         region = None
         if "region" in m:
-            reg = r.mapping(m["region"], f"workspaces[{i}].region")
-            lo = r.vec3(
-                r.require(reg, "min", f"workspaces[{i}].region"), f"workspaces[{i}].region.min"
-            )
-            hi = r.vec3(
-                r.require(reg, "max", f"workspaces[{i}].region"), f"workspaces[{i}].region.max"
-            )
+            reg = r.mapping(m["region"], f"{entry}.region")
+            lo = r.vec3(r.require(reg, "min", f"{entry}.region"), f"{entry}.region.min")
+            hi = r.vec3(r.require(reg, "max", f"{entry}.region"), f"{entry}.region.max")
             region = (lo, hi)
         wss.append(Workspace(name, region))
     objs = []
@@ -428,7 +449,7 @@ def domain_from_json(data: Any, source: str) -> Domain:
     for i, raw in enumerate(r.seq(r.require(top, "objects", ""), "objects")):
         entry = f"objects[{i}]"
         m = r.mapping(raw, entry)
-        name = r.string(r.require(m, "name", entry), f"{entry}.name")
+        name = r.name(r.require(m, "name", entry), f"{entry}.name")
         entry = f"{entry} ({name})"
         release = r.require(m, "release", entry)
         _check_duration(release, source, f"{entry}.release")
@@ -436,61 +457,36 @@ def domain_from_json(data: Any, source: str) -> Domain:
         goal = r.state(r.require(m, "goal", entry), f"{entry}.goal")
         arcs = []
         for j, a in enumerate(r.seq(r.require(m, "arcs", entry), f"{entry}.arcs")):
-            am = r.mapping(a, f"{entry}.arcs[{j}]")
-            s = r.state(r.require(am, "from", f"{entry}.arcs[{j}]"), f"{entry}.arcs[{j}].from")
-            t = r.state(r.require(am, "to", f"{entry}.arcs[{j}]"), f"{entry}.arcs[{j}].to")
-            d = r.require(am, "duration", f"{entry}.arcs[{j}]")
-            _check_duration(d, source, f"{entry}.arcs[{j}].duration")
+            ae = f"{entry}.arcs[{j}]"
+            am = r.mapping(a, ae)
+            s = r.state(r.require(am, "from", ae), f"{ae}.from")
+            t = r.state(r.require(am, "to", ae), f"{ae}.to")
+            d = r.require(am, "duration", ae)
+            _check_duration(d, source, f"{ae}.duration")
             arcs.append(Arc(s, t, float(d)))
-        otype = m.get("type")
+        otype = r.optional_name(m.get("type"), f"{entry}.type")
         # objects with the same arcs share one tuple, so that planners share their graphs
         arcs_t = shared.setdefault(tuple(arcs), tuple(arcs))
         objs.append(ObjectSpec(name, float(release), initial, goal, arcs_t, otype))
     return Domain(scenario, tuple(ees), tuple(wss), tuple(objs)).check(source)
 
 
-class _Reader:
-    """Small typed accessors that raise :class:`DomainError` with the entry's path."""
+class _Reader(Reader):
+    """The typed accessors of :mod:`mhandling.checks`, raising :class:`DomainError`."""
 
     def __init__(self, source: str) -> None:
-        self.source = source
-
-    def fail(self, entry: str, problem: str) -> DomainError:
-        return DomainError(self.source, entry, problem)
-
-    def mapping(self, value: Any, entry: str) -> dict[str, Any]:
-        if not isinstance(value, dict):
-            raise self.fail(entry or "top level", f"expected an object, got {type(value).__name__}")
-        return value
-
-    def seq(self, value: Any, entry: str) -> list[Any]:
-        if not isinstance(value, list):
-            raise self.fail(entry, f"expected a list, got {type(value).__name__}")
-        return value
-
-    def require(self, m: Mapping[str, Any], key: str, entry: str) -> Any:
-        if key not in m:
-            raise self.fail(entry or "top level", f"missing {key!r}")
-        return m[key]
-
-    def string(self, value: Any, entry: str) -> str:
-        if not isinstance(value, str) or not value:
-            raise self.fail(entry, f"expected a non-empty string, got {value!r}")
-        return value
+        super().__init__(source, DomainError, mapping_word="object")
 
     def vec3(self, value: Any, entry: str) -> tuple[float, float, float]:
-        if (
-            not isinstance(value, list)
-            or len(value) != 3
-            or any(isinstance(v, bool) or not isinstance(v, int | float) for v in value)
-        ):
-            raise self.fail(entry, f"expected three numbers, got {value!r}")
-        return (float(value[0]), float(value[1]), float(value[2]))
+        if not isinstance(value, list) or len(value) != 3:
+            raise self.fail(entry, f"expected three numbers, got {excerpt(value)}")
+        x, y, z = self.vec(value, entry)
+        return (x, y, z)
 
     def state(self, value: Any, entry: str) -> State:
         m = self.mapping(value, entry)
         return State(
-            self.string(self.require(m, "ee", entry), f"{entry}.ee"),
-            self.string(self.require(m, "grasp", entry), f"{entry}.grasp"),
-            self.string(self.require(m, "workspace", entry), f"{entry}.workspace"),
+            self.name(self.require(m, "ee", entry), f"{entry}.ee"),
+            self.name(self.require(m, "grasp", entry), f"{entry}.grasp"),
+            self.name(self.require(m, "workspace", entry), f"{entry}.workspace"),
         )

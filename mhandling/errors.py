@@ -1,31 +1,87 @@
-"""Exceptions of mhandling, all rooted at :class:`MhandlingError`.
+"""Exceptions of mhandling, all rooted at :class:`MhandlingError`, and the one formatting of
+their messages.
 
 The command line turns every :class:`MhandlingError` into one line on standard error and exit
-status 2; library users catch the typed classes below.
+status 2; library users catch the typed classes below. A message is always one line: every
+control character in it (a newline in a name, say) is escaped, and a value that a message
+quotes is cut to a short excerpt (:func:`excerpt`).
 """
 
 from __future__ import annotations
 
-from pathlib import Path
+import reprlib
+from typing import Any
+
+#: the longest excerpt of a value that a message quotes [characters]
+MAX_EXCERPT = 40
+#: the longest part (file, entry or problem) of a message [characters]
+MAX_PART = 1000
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel = 2
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxset = _REPR.maxfrozenset = _REPR.maxdeque = 4
+_REPR.maxdict = 3
+_REPR.maxstring = _REPR.maxother = _REPR.maxlong = MAX_EXCERPT + 10
+
+
+def one_line(text: str, limit: int = MAX_PART) -> str:
+    """``text`` with every character that is not printable escaped (``\\n``, ``\\x1b``,
+    ``\\ud800``) and cut to ``limit`` characters with ``…``."""
+    if not text.isprintable():
+        text = "".join(c if c.isprintable() else _escape(c) for c in text)
+    if len(text) > limit:
+        text = text[: limit - 1] + "…"
+    return text
+
+
+def _escape(c: str) -> str:
+    if c in "\n\r\t":
+        return {"\n": "\\n", "\r": "\\r", "\t": "\\t"}[c]
+    n = ord(c)
+    return f"\\x{n:02x}" if n < 0x100 else f"\\u{n:04x}" if n < 0x10000 else f"\\U{n:08x}"
+
+
+def excerpt(value: Any, limit: int = MAX_EXCERPT) -> str:
+    """A short, escaped ``repr`` of ``value`` for a message: at most ``limit`` characters,
+    ending in ``…`` when cut. Bounded in time and size whatever the value (a deeply nested or
+    alias-expanded structure, an integer of thousands of digits)."""
+    if isinstance(value, str):
+        text = repr(value[: limit + 1])
+    elif isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        text = f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"
+    else:
+        try:
+            text = _REPR.repr(value)
+        except Exception:  # a value whose repr fails is still reported
+            text = f"<{type(value).__name__}>"
+    return one_line(text, limit)
+
+
+def format_message(source: str, entry: str, problem: str) -> str:
+    """The one line ``FILE: ENTRY: PROBLEM`` (``FILE: PROBLEM`` without an entry)."""
+    parts = [one_line(p) for p in (source, entry, problem) if p]
+    return ": ".join(parts)
 
 
 class MhandlingError(Exception):
-    """Root of every error that mhandling raises on purpose."""
+    """Root of every error that mhandling raises on purpose; its message is one line."""
+
+    def __str__(self) -> str:
+        return one_line(super().__str__(), 4 * MAX_PART)
 
 
 class InputError(MhandlingError):
     """A file given to mhandling cannot be used.
 
     The message names the file, the entry inside it and what is wrong, as
-    ``FILE: ENTRY: PROBLEM``.
+    ``FILE: ENTRY: PROBLEM`` (:func:`format_message`).
     """
 
     def __init__(self, source: str, entry: str, problem: str) -> None:
         self.source = source
         self.entry = entry
         self.problem = problem
-        where = f"{source}: {entry}" if entry else source
-        super().__init__(f"{where}: {problem}")
+        super().__init__(format_message(source, entry, problem))
 
 
 class ScenarioError(InputError):
@@ -42,20 +98,6 @@ class PlanFormatError(InputError):
 
 class DatabaseError(InputError):
     """A file given as a compiled configuration database is not one of ours."""
-
-
-def read_text(path: str | Path, error: type[InputError]) -> str:
-    """The text of a file that must not be empty; every defect becomes ``error(path, "", ...)``."""
-    source = str(path)
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise error(source, "", f"cannot read file ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise error(source, "", "not a text file") from None
-    if not text.strip():
-        raise error(source, "", "empty file")
-    return text
 
 
 class PlanningError(MhandlingError):

@@ -20,8 +20,9 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
-from mhandling.domain import Arc, State, read_json
-from mhandling.errors import PlanFormatError
+from mhandling.checks import MAX_NUMBER, Reader, check_tree, load_json
+from mhandling.domain import Arc, State
+from mhandling.errors import PlanFormatError, excerpt
 from mhandling.timeline import INF, Hold
 
 PLAN_FORMAT = "mhandling-plan/1"
@@ -218,54 +219,63 @@ def _round(t: float) -> float:
 
 def load_plan_json(path: str | Path) -> Plan:
     """Read a ``mhandling-plan/1`` file; raise :class:`PlanFormatError` on malformed input."""
-    source = str(path)
-    data = read_json(path, PlanFormatError)
-    return plan_from_json(data, source)
+    return plan_from_json(load_json(path, PlanFormatError), str(path))
 
 
 def plan_from_json(data: Any, source: str) -> Plan:
-    def fail(entry: str, problem: str) -> PlanFormatError:
-        return PlanFormatError(source, entry, problem)
-
+    """Build a :class:`Plan` from parsed JSON: the limits of
+    :func:`~mhandling.checks.check_tree`, then every field's type."""
+    check_tree(data, source, PlanFormatError)
+    r = Reader(source, PlanFormatError, mapping_word="object")
+    fail = r.fail
     if not isinstance(data, dict):
         raise fail("top level", "expected an object")
     if data.get("format") != PLAN_FORMAT:
-        raise fail("format", f"unknown format tag {data.get('format')!r}, expected {PLAN_FORMAT!r}")
-    for key in ("objects",):
-        if key not in data:
-            raise fail("top level", f"missing {key!r}")
-    if not isinstance(data["objects"], list):
-        raise fail("objects", "expected a list")
+        raise fail(
+            "format", f"unknown format tag {excerpt(data.get('format'))}, expected {PLAN_FORMAT!r}"
+        )
+    r.require(data, "objects", "")
+    objects_raw = r.seq(data["objects"], "objects")
+    commands_raw = r.seq(data.get("commands", []), "commands")
 
     def state(v: Any, entry: str) -> State:
         if not isinstance(v, dict) or not all(
             isinstance(v.get(k), str) for k in ("ee", "grasp", "workspace")
         ):
             raise fail(entry, "expected a state {ee, grasp, workspace}")
-        return State(v["ee"], v["grasp"], v["workspace"])
+        return State(
+            r.name(v["ee"], f"{entry}.ee"),
+            r.name(v["grasp"], f"{entry}.grasp"),
+            r.name(v["workspace"], f"{entry}.workspace"),
+        )
 
     def number(v: Any, entry: str) -> float:
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise fail(entry, f"expected a finite number, got {v!r}")
+            raise fail(entry, f"expected a finite number, got {excerpt(v)}")
         return float(v)
 
     objects = []
-    for i, raw in enumerate(data["objects"]):
+    for i, raw in enumerate(objects_raw):
         entry = f"objects[{i}]"
         if not isinstance(raw, dict) or not isinstance(raw.get("name"), str):
             raise fail(entry, "expected an object with a name")
+        name = r.name(raw["name"], f"{entry}.name")
         try:
             status = Status(raw.get("status", "planned"))
-        except ValueError:
+        except (ValueError, TypeError):
             raise fail(
-                f"{entry}.status", f"must be 'planned' or 'skipped', got {raw.get('status')!r}"
+                f"{entry}.status",
+                f"must be 'planned' or 'skipped', got {excerpt(raw.get('status'))}",
             ) from None
+        reason = raw.get("reason")
+        if reason is not None:
+            reason = r.text(reason, f"{entry} ({name}).reason")
         steps = []
         raw_steps = raw.get("steps", [])
         if not isinstance(raw_steps, list):
             raise fail(f"{entry}.steps", "expected a list")
         for j, st in enumerate(raw_steps):
-            sentry = f"{entry} ({raw['name']}).steps[{j}]"
+            sentry = f"{entry} ({name}).steps[{j}]"
             if not isinstance(st, dict):
                 raise fail(sentry, "expected an object")
             for key in ("from", "to", "start", "end"):
@@ -279,9 +289,9 @@ def plan_from_json(data: Any, source: str) -> Plan:
                     number(st["end"], f"{sentry}.end"),
                 )
             )
-        objects.append(ObjectPlan(raw["name"], status, tuple(steps), raw.get("reason")))
+        objects.append(ObjectPlan(name, status, tuple(steps), reason))
     commands = []
-    for i, raw in enumerate(data.get("commands", [])):
+    for i, raw in enumerate(commands_raw):
         entry = f"commands[{i}]"
         if not isinstance(raw, dict) or not isinstance(raw.get("actions"), list):
             raise fail(entry, "expected an object with a list of actions")
@@ -291,14 +301,16 @@ def plan_from_json(data: Any, source: str) -> Plan:
             if not isinstance(a, dict):
                 raise fail(aentry, "expected an object")
             try:
-                atype = ActionType(str(a.get("type")))
-            except ValueError:
+                atype = ActionType(a["type"])
+            except (KeyError, ValueError, TypeError):
                 raise fail(
-                    f"{aentry}.type", f"must be move, grasp or ungrasp, got {a.get('type')!r}"
+                    f"{aentry}.type",
+                    f"must be move, grasp or ungrasp, got {excerpt(a.get('type'))}",
                 ) from None
             for key in ("ee", "object", "workspace"):
                 if not isinstance(a.get(key), str):
                     raise fail(aentry, f"missing {key!r}")
+                r.name(a[key], f"{aentry}.{key}")
             actions.append(
                 Action(
                     atype,
@@ -307,15 +319,14 @@ def plan_from_json(data: Any, source: str) -> Plan:
                     a["workspace"],
                     number(a.get("start", 0.0), f"{aentry}.start"),
                     number(a.get("end", 0.0), f"{aentry}.end"),
-                    bool(a.get("loaded", False)),
+                    r.flag(a.get("loaded", False), f"{aentry}.loaded"),
                 )
             )
+        index = r.integer(
+            raw.get("index", i + 1), f"{entry}.index", minimum=0, maximum=int(MAX_NUMBER)
+        )
         commands.append(
-            Command(
-                int(raw.get("index", i + 1)),
-                number(raw.get("start", 0.0), f"{entry}.start"),
-                tuple(actions),
-            )
+            Command(index, number(raw.get("start", 0.0), f"{entry}.start"), tuple(actions))
         )
     extra = {
         k: v
@@ -324,8 +335,8 @@ def plan_from_json(data: Any, source: str) -> Plan:
     }
     declared = data.get("makespan")
     return Plan(
-        str(data.get("scenario", "")),
-        str(data.get("planner", "")),
+        r.text(data.get("scenario", ""), "scenario"),
+        r.text(data.get("planner", ""), "planner"),
         tuple(objects),
         tuple(commands),
         extra,

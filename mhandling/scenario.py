@@ -48,12 +48,20 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from mhandling.errors import ScenarioError, read_text
+from mhandling.checks import (
+    MAX_CAPACITY,
+    MAX_COORD,
+    MAX_DERIVE_CUBOIDS,
+    Reader,
+    check_tree,
+    known,
+    load_yaml,
+)
+from mhandling.errors import ScenarioError, excerpt
 from mhandling.geometry import Box, derive_regions, distance
 
 SCENARIO_FORMAT = "mhandling-scenario/1"
@@ -172,11 +180,19 @@ class Scenario:
     source: str = "<scenario>"
     raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
+    @cached_property
+    def _ee_by_name(self) -> dict[str, EESpec]:
+        return {e.name: e for e in self.end_effectors}
+
+    @cached_property
+    def _ws_by_name(self) -> dict[str, WorkspaceSpec]:
+        return {w.name: w for w in self.workspaces}
+
     def ee(self, name: str) -> EESpec:
-        return next(e for e in self.end_effectors if e.name == name)
+        return self._ee_by_name[name]
 
     def workspace(self, name: str) -> WorkspaceSpec:
-        return next(w for w in self.workspaces if w.name == name)
+        return self._ws_by_name[name]
 
     def reaches(self, ee: str, ws: str) -> bool:
         return ee in self.workspace(ws).reached_by
@@ -209,72 +225,20 @@ class Scenario:
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario YAML file; raise :class:`ScenarioError` naming the entry."""
-    source = str(path)
-    text = read_text(path, ScenarioError)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1} column {mark.column + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ScenarioError(source, where, f"malformed YAML: {problem}") from None
-    return scenario_from_dict(data, source)
+    return scenario_from_dict(load_yaml(path, ScenarioError), str(path))
 
 
-class _Reader:
-    """Typed accessors raising :class:`ScenarioError` with the entry's path."""
+class _Reader(Reader):
+    """The typed accessors of :mod:`mhandling.checks`, raising :class:`ScenarioError`."""
 
     def __init__(self, source: str) -> None:
-        self.source = source
-
-    def fail(self, entry: str, problem: str) -> ScenarioError:
-        return ScenarioError(self.source, entry or "top level", problem)
-
-    def mapping(self, v: Any, entry: str, keys: Sequence[str] | None = None) -> dict[str, Any]:
-        if not isinstance(v, dict):
-            raise self.fail(entry, f"expected a mapping, got {_kind(v)}")
-        if keys is not None:
-            for k in v:
-                if k not in keys:
-                    raise self.fail(entry, f"unknown key {k!r} (known: {', '.join(keys)})")
-        return v
-
-    def seq(self, v: Any, entry: str) -> list[Any]:
-        if not isinstance(v, list):
-            raise self.fail(entry, f"expected a list, got {_kind(v)}")
-        return v
+        super().__init__(source, ScenarioError)
 
     def named(self, v: Any, entry: str) -> tuple[dict[str, Any], str, str]:
         """A list item with a ``name``: the mapping, the name, and the entry ``E[i] (name)``."""
         m = self.mapping(v, entry)
         name = self.name(self.need(m, "name", entry), f"{entry}.name")
         return m, name, f"{entry} ({name})"
-
-    def need(self, m: Mapping[str, Any], key: str, entry: str) -> Any:
-        if key not in m or m[key] is None:
-            raise self.fail(entry, f"missing {key!r}")
-        return m[key]
-
-    def name(self, v: Any, entry: str) -> str:
-        if not isinstance(v, str) or not v.strip():
-            raise self.fail(entry, f"expected a name, got {v!r}")
-        return v
-
-    def number(
-        self, v: Any, entry: str, *, minimum: float | None = 0.0, positive: bool = False
-    ) -> float:
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise self.fail(entry, f"expected a number, got {v!r}")
-        if positive and v <= 0:
-            raise self.fail(entry, f"must be positive, got {v}")
-        if minimum is not None and v < minimum:
-            raise self.fail(entry, f"must not be negative, got {v}")
-        return float(v)
-
-    def vec(self, v: Any, entry: str, n: int = 3) -> tuple[float, ...]:
-        if not isinstance(v, list) or len(v) != n:
-            raise self.fail(entry, f"expected a list of {n} numbers, got {v!r}")
-        return tuple(self.number(x, entry, minimum=None) for x in v)
 
     def box(self, v: Any, entry: str) -> Box:
         m = self.mapping(v, entry, ("min", "max"))
@@ -322,10 +286,6 @@ def _bases(r: _Reader, raw: Any, entry: str, movable: bool) -> dict[str, Any]:
     return {"base": tuple(r.vec(raw, entry, 4))}
 
 
-def _kind(v: Any) -> str:
-    return "nothing" if v is None else type(v).__name__
-
-
 EE_KEYS = (
     "name",
     "kind",
@@ -358,44 +318,48 @@ TOP_KEYS = (
 
 
 def scenario_from_dict(data: Any, source: str) -> Scenario:
-    """Validate parsed YAML into a :class:`Scenario`."""
+    """Validate parsed YAML into a :class:`Scenario`: first the limits of
+    :func:`~mhandling.checks.check_tree`, then every field's type, range and references."""
+    check_tree(data, source, ScenarioError)
     r = _Reader(source)
     top = r.mapping(data, "", TOP_KEYS)
     fmt = top.get("format", SCENARIO_FORMAT)
     if fmt != SCENARIO_FORMAT:
-        raise r.fail("format", f"unknown format tag {fmt!r}, expected {SCENARIO_FORMAT!r}")
+        raise r.fail("format", f"unknown format tag {excerpt(fmt)}, expected {SCENARIO_FORMAT!r}")
     name = r.name(r.need(top, "name", ""), "name")
+    description = r.text(top.get("description", ""), "description")
     for section in ("object_types", "end_effectors", "workspaces", "objects"):
         r.need(top, section, "")
 
     otypes: dict[str, ObjectType] = {}
-    for tname, raw in r.mapping(top["object_types"], "object_types").items():
+    for tname, raw in r.named_mapping(top["object_types"], "object_types").items():
         entry = f"object_types.{tname}"
         m = r.mapping(raw, entry, ("model", "grasps", "orientations", "approaches"))
         faces_of: dict[str, frozenset[str]] = {}
-        for g, faces in r.mapping(r.need(m, "grasps", entry), f"{entry}.grasps").items():
+        for g, faces in r.named_mapping(r.need(m, "grasps", entry), f"{entry}.grasps").items():
             fl = r.seq(faces, f"{entry}.grasps.{g}")
             if not fl:
                 raise r.fail(f"{entry}.grasps.{g}", "a grasp must cover at least one face")
-            faces_of[str(g)] = frozenset(r.name(f, f"{entry}.grasps.{g}") for f in fl)
+            faces_of[g] = frozenset(r.name(f, f"{entry}.grasps.{g}") for f in fl)
         if not faces_of:
             raise r.fail(f"{entry}.grasps", "no grasps")
         turns: dict[str, tuple[float, float, float]] = {}
         for g, rpy in r.mapping(m.get("orientations", {}) or {}, f"{entry}.orientations").items():
             if g not in faces_of:
                 raise r.fail(
-                    f"{entry}.orientations", f"unknown grasp {g!r} (known: {', '.join(faces_of)})"
+                    f"{entry}.orientations", f"unknown grasp {excerpt(g)} ({known(faces_of)})"
                 )
             v = r.vec(rpy, f"{entry}.orientations.{g}")
-            turns[str(g)] = (v[0], v[1], v[2])
+            turns[g] = (v[0], v[1], v[2])
         approaches: dict[str, GraspApproach] = {}
         for g, a in r.mapping(m.get("approaches", {}) or {}, f"{entry}.approaches").items():
             if g not in faces_of:
                 raise r.fail(
-                    f"{entry}.approaches", f"unknown grasp {g!r} (known: {', '.join(faces_of)})"
+                    f"{entry}.approaches", f"unknown grasp {excerpt(g)} ({known(faces_of)})"
                 )
-            approaches[str(g)] = _approach(r, a, f"{entry}.approaches.{g}")
-        otypes[str(tname)] = ObjectType(str(tname), faces_of, m.get("model"), turns, approaches)
+            approaches[g] = _approach(r, a, f"{entry}.approaches.{g}")
+        model = r.optional_name(m.get("model"), f"{entry}.model")
+        otypes[tname] = ObjectType(tname, faces_of, model, turns, approaches)
 
     raw_ees = r.seq(top["end_effectors"], "end_effectors")
     if not raw_ees:
@@ -406,46 +370,40 @@ def scenario_from_dict(data: Any, source: str) -> Scenario:
         m, ename, entry = r.named(raw, f"end_effectors[{i}]")
         r.mapping(m, entry, EE_KEYS)
         if ename in names:
-            raise r.fail(entry, f"duplicate end-effector name {ename!r}")
+            raise r.fail(entry, f"duplicate end-effector name {excerpt(ename)}")
         names.add(ename)
         kind = r.name(r.need(m, "kind", entry), f"{entry}.kind")
         if kind not in KINDS:
-            raise r.fail(f"{entry}.kind", f"unknown kind {kind!r} (known: {', '.join(KINDS)})")
+            raise r.fail(f"{entry}.kind", f"unknown kind {excerpt(kind)} ({known(KINDS)})")
         movable, active = KINDS[kind]
-        movable = m.get("movable", movable)
-        active = m.get("active", active)
-        for key, val in (("movable", movable), ("active", active)):
-            if not isinstance(val, bool):
-                raise r.fail(f"{entry}.{key}", f"expected true or false, got {val!r}")
-        capacity = m.get("capacity", 1)
-        if isinstance(capacity, bool) or not isinstance(capacity, int):
-            raise r.fail(f"{entry}.capacity", f"expected an integer, got {capacity!r}")
-        if capacity < 1:
-            raise r.fail(f"{entry}.capacity", f"must be at least 1, got {capacity}")
+        movable = r.flag(m.get("movable", movable), f"{entry}.movable")
+        active = r.flag(m.get("active", active), f"{entry}.active")
+        capacity = r.integer(
+            m.get("capacity", 1), f"{entry}.capacity", minimum=1, maximum=MAX_CAPACITY
+        )
         reach = tuple(
             r.box(b, f"{entry}.reach[{j}]")
             for j, b in enumerate(r.seq(r.need(m, "reach", entry), f"{entry}.reach"))
         )
         if not reach:
             raise r.fail(f"{entry}.reach", "at least one cuboid is needed")
-        grasps_raw = r.mapping(r.need(m, "grasps", entry), f"{entry}.grasps")
+        grasps_raw = r.named_mapping(r.need(m, "grasps", entry), f"{entry}.grasps")
         grasps: dict[str, tuple[str, ...]] = {}
         for tname, gl in grasps_raw.items():
             gentry = f"{entry}.grasps.{tname}"
             if tname not in otypes:
-                raise r.fail(gentry, f"unknown object type {tname!r} (known: {', '.join(otypes)})")
+                raise r.fail(gentry, f"unknown object type {excerpt(tname)} ({known(otypes)})")
             gs = tuple(r.name(g, gentry) for g in r.seq(gl, gentry))
             for g in gs:
                 if g not in otypes[tname].grasps:
                     raise r.fail(
                         gentry,
-                        f"unknown grasp {g!r} of {tname} "
-                        f"(known: {', '.join(otypes[tname].grasps)})",
+                        f"unknown grasp {excerpt(g)} of {tname} ({known(otypes[tname].grasps)})",
                     )
             if len(set(gs)) != len(gs):
                 raise r.fail(gentry, "duplicate grasp")
-            grasps[str(tname)] = gs
-        speed = r.number(m.get("speed", 0.5), f"{entry}.speed", positive=True)
+            grasps[tname] = gs
+        speed = r.number(m.get("speed", 0.5), f"{entry}.speed", positive=True, maximum=MAX_COORD)
         fields = dict(
             name=ename,
             kind=kind,
@@ -454,7 +412,10 @@ def scenario_from_dict(data: Any, source: str) -> Scenario:
             capacity=capacity,
             speed=speed,
             empty_speed=r.number(
-                m.get("empty_speed", speed), f"{entry}.empty_speed", positive=True
+                m.get("empty_speed", speed),
+                f"{entry}.empty_speed",
+                positive=True,
+                maximum=MAX_COORD,
             ),
             move_overhead=r.number(m.get("move_overhead", 0.5), f"{entry}.move_overhead"),
             handling_time=r.number(
@@ -462,18 +423,18 @@ def scenario_from_dict(data: Any, source: str) -> Scenario:
             ),
             reach=reach,
             grasps=grasps,
-            model=m.get("model"),
+            model=r.optional_name(m.get("model"), f"{entry}.model"),
             **_bases(r, m.get("base"), f"{entry}.base", movable),
             length=None
             if m.get("length") is None
-            else r.number(m["length"], f"{entry}.length", positive=True),
+            else r.number(m["length"], f"{entry}.length", positive=True, maximum=MAX_COORD),
         )
         pending.append((entry, m, fields))
 
     reach_map = {f["name"]: f["reach"] for _, _, f in pending}
     active_ees: set[str] = {f["name"] for _, _, f in pending if f["active"]}
     workspaces = _workspaces(r, top["workspaces"], reach_map, active_ees)
-    ws_names = {w.name for w in workspaces}
+    ws_by_name = {w.name: w for w in workspaces}
 
     ees: list[EESpec] = []
     for entry, m, f in pending:
@@ -481,25 +442,27 @@ def scenario_from_dict(data: Any, source: str) -> Scenario:
         if "home" in m and m["home"] is not None:
             if not f["movable"]:
                 raise r.fail(f"{entry}.home", "only movable end-effectors have a home")
-            home = _locate(r, m["home"], f["name"], workspaces, f"{entry}.home")
+            home = _locate(r, m["home"], f["name"], workspaces, ws_by_name, f"{entry}.home")
         routes = None
         if m.get("routes") is not None:
             rl = []
             for j, pair in enumerate(r.seq(m["routes"], f"{entry}.routes")):
                 pe = f"{entry}.routes[{j}]"
                 if not isinstance(pair, list) or len(pair) != 2:
-                    raise r.fail(pe, f"expected [from, to], got {pair!r}")
+                    raise r.fail(pe, f"expected [from, to], got {excerpt(pair)}")
                 for ws in pair:
-                    if ws not in ws_names:
+                    r.name(ws, pe, what="a workspace name")
+                    if ws not in ws_by_name:
                         raise r.fail(
-                            pe, f"unknown workspace {ws!r} (known: {', '.join(sorted(ws_names))})"
+                            pe, f"unknown workspace {excerpt(ws)} ({known(ws_by_name, sort=True)})"
                         )
-                    if f["name"] not in next(w for w in workspaces if w.name == ws).reached_by:
+                    if f["name"] not in ws_by_name[ws].reached_by:
                         raise r.fail(pe, f"{f['name']} does not reach workspace {ws}")
                 rl.append((pair[0], pair[1]))
             routes = tuple(rl)
         ees.append(EESpec(home=home, routes=routes, **f))
 
+    ee_by = {e.name: e for e in ees}
     allow: set[tuple[str, str, str, str]] = set()
     deny: set[tuple[str, str, str, str]] = set()
     if top.get("exchanges") is not None:
@@ -508,33 +471,33 @@ def scenario_from_dict(data: Any, source: str) -> Scenario:
             for j, pair in enumerate(r.seq(ex.get(key, []), f"exchanges.{key}")):
                 pe = f"exchanges.{key}[{j}]"
                 if not isinstance(pair, list) or len(pair) != 2:
-                    raise r.fail(pe, f"expected [EE.GRASP, EE.GRASP], got {pair!r}")
+                    raise r.fail(pe, f"expected [EE.GRASP, EE.GRASP], got {excerpt(pair)}")
                 parts = []
                 for item in pair:
                     if not isinstance(item, str) or item.count(".") != 1:
-                        raise r.fail(pe, f"expected EE.GRASP, got {item!r}")
+                        raise r.fail(pe, f"expected EE.GRASP, got {excerpt(item)}")
                     e, g = item.split(".")
-                    if e not in names:
-                        raise r.fail(pe, f"unknown end-effector {e!r}")
+                    if e not in ee_by:
+                        raise r.fail(pe, f"unknown end-effector {excerpt(e)} ({known(ee_by)})")
+                    own = {gr for gs in ee_by[e].grasps.values() for gr in gs}
+                    if g not in own:
+                        raise r.fail(pe, f"{e} has no grasp {excerpt(g)} ({known(own, sort=True)})")
                     parts.append((e, g))
                 (ea, ga), (eb, gb) = parts
                 target.add((ea, ga, eb, gb))
                 target.add((eb, gb, ea, ga))
 
-    ee_by = {e.name: e for e in ees}
     objects: list[ObjectEntry] = []
     onames: set[str] = set()
     for i, raw in enumerate(r.seq(top["objects"], "objects")):
         m, oname, entry = r.named(raw, f"objects[{i}]")
         r.mapping(m, entry, ("name", "type", "release", "initial", "goal"))
         if oname in onames:
-            raise r.fail(entry, f"duplicate object name {oname!r}")
+            raise r.fail(entry, f"duplicate object name {excerpt(oname)}")
         onames.add(oname)
         otype = r.name(r.need(m, "type", entry), f"{entry}.type")
         if otype not in otypes:
-            raise r.fail(
-                f"{entry}.type", f"unknown object type {otype!r} (known: {', '.join(otypes)})"
-            )
+            raise r.fail(f"{entry}.type", f"unknown object type {excerpt(otype)} ({known(otypes)})")
         release = r.number(m.get("release", 0.0), f"{entry}.release")
         states = []
         for label in ("initial", "goal"):
@@ -542,28 +505,28 @@ def scenario_from_dict(data: Any, source: str) -> Scenario:
             sm = r.mapping(r.need(m, label, entry), se, ("ee", "grasp", "workspace", "position"))
             ee = r.name(r.need(sm, "ee", se), f"{se}.ee")
             if ee not in ee_by:
-                raise r.fail(f"{se}.ee", f"unknown end-effector {ee!r} (known: {', '.join(ee_by)})")
+                raise r.fail(f"{se}.ee", f"unknown end-effector {excerpt(ee)} ({known(ee_by)})")
             grasp = r.name(r.need(sm, "grasp", se), f"{se}.grasp")
             if grasp not in ee_by[ee].grasps.get(otype, ()):
                 raise r.fail(
                     f"{se}.grasp",
-                    f"{ee} has no grasp {grasp!r} for {otype} "
+                    f"{ee} has no grasp {excerpt(grasp)} for {otype} "
                     f"(it has: {', '.join(ee_by[ee].grasps.get(otype, ())) or 'none'})",
                 )
             position = None
             if "workspace" in sm:
                 ws = r.name(sm["workspace"], f"{se}.workspace")
-                if ws not in ws_names:
+                if ws not in ws_by_name:
                     raise r.fail(
                         f"{se}.workspace",
-                        f"unknown workspace {ws!r} (known: {', '.join(sorted(ws_names))})",
+                        f"unknown workspace {excerpt(ws)} ({known(ws_by_name, sort=True)})",
                     )
-                if ee not in next(w for w in workspaces if w.name == ws).reached_by:
+                if ee not in ws_by_name[ws].reached_by:
                     raise r.fail(f"{se}.workspace", f"{ee} does not reach workspace {ws}")
             elif "position" in sm:
                 p = r.vec(sm["position"], f"{se}.position")
                 position = (p[0], p[1], p[2])
-                ws = _locate(r, list(position), ee, workspaces, f"{se}.position")
+                ws = _locate(r, list(position), ee, workspaces, ws_by_name, f"{se}.position")
             else:
                 raise r.fail(se, "needs a 'workspace' or a 'position'")
             states.append(StateSpec(ee, grasp, ws, position))
@@ -571,7 +534,7 @@ def scenario_from_dict(data: Any, source: str) -> Scenario:
 
     return Scenario(
         name=name,
-        description=str(top.get("description", "")),
+        description=description,
         object_types=otypes,
         end_effectors=tuple(ees),
         workspaces=workspaces,
@@ -590,14 +553,23 @@ def _workspaces(
         m = r.mapping(raw, "workspaces", ("derive", "names", "min_cover"))
         if m.get("derive") is not True:
             raise r.fail("workspaces", "give a list of workspaces or {derive: true}")
-        min_cover = m.get("min_cover", 2)
+        min_cover = r.integer(
+            m.get("min_cover", 2), "workspaces.min_cover", minimum=1, maximum=len(reach)
+        )
+        cuboids = sum(len(bs) for bs in reach.values())
+        if cuboids > MAX_DERIVE_CUBOIDS:
+            raise r.fail(
+                "workspaces",
+                f"deriving workspaces from {cuboids} reach cuboids, more than the limit of "
+                f"{MAX_DERIVE_CUBOIDS}: give a list of workspaces",
+            )
         regions = derive_regions(reach, min_cover, active)
         if not regions:
             raise r.fail(
                 "workspaces", "no reachable cuboids of an active and another end-effector overlap"
             )
         named: dict[int, str] = {}
-        for wname, point in r.mapping(m.get("names", {}) or {}, "workspaces.names").items():
+        for wname, point in r.named_mapping(m.get("names", {}) or {}, "workspaces.names").items():
             p = r.vec(point, f"workspaces.names.{wname}")
             hits = [k for k, reg in enumerate(regions) if reg.box.contains(p)]
             if not hits:
@@ -609,7 +581,7 @@ def _workspaces(
                 raise r.fail(
                     f"workspaces.names.{wname}", f"names the same workspace as {named[k]!r}"
                 )
-            named[k] = str(wname)
+            named[k] = wname
         out = []
         counter = 1
         for k, reg in enumerate(regions):
@@ -631,16 +603,16 @@ def _workspaces(
         m, wname, entry = r.named(w, f"workspaces[{i}]")
         r.mapping(m, entry, ("name", "region", "reached_by"))
         if wname in seen:
-            raise r.fail(entry, f"duplicate workspace name {wname!r}")
+            raise r.fail(entry, f"duplicate workspace name {excerpt(wname)}")
         seen.add(wname)
         box = r.box(r.need(m, "region", entry), f"{entry}.region")
         if m.get("reached_by") is not None:
             by = []
             for e in r.seq(m["reached_by"], f"{entry}.reached_by"):
+                r.name(e, f"{entry}.reached_by", what="an end-effector name")
                 if e not in reach:
                     raise r.fail(
-                        f"{entry}.reached_by",
-                        f"unknown end-effector {e!r} (known: {', '.join(reach)})",
+                        f"{entry}.reached_by", f"unknown end-effector {excerpt(e)} ({known(reach)})"
                     )
                 by.append(e)
             reached = frozenset(by)
@@ -653,15 +625,19 @@ def _workspaces(
 
 
 def _locate(
-    r: _Reader, where: Any, ee: str, workspaces: Sequence[WorkspaceSpec], entry: str
+    r: _Reader,
+    where: Any,
+    ee: str,
+    workspaces: Sequence[WorkspaceSpec],
+    by_name: Mapping[str, WorkspaceSpec],
+    entry: str,
 ) -> str:
     """A workspace name, or the smallest workspace reached by ``ee`` that contains a point."""
     if isinstance(where, str):
-        ws = next((w for w in workspaces if w.name == where), None)
+        ws = by_name.get(where)
         if ws is None:
             raise r.fail(
-                entry,
-                f"unknown workspace {where!r} (known: {', '.join(w.name for w in workspaces)})",
+                entry, f"unknown workspace {excerpt(where)} ({known(w.name for w in workspaces)})"
             )
         if ee not in ws.reached_by:
             raise r.fail(entry, f"{ee} does not reach workspace {where}")
