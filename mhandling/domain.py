@@ -269,8 +269,9 @@ def _all_pairs(travel: Mapping[tuple[str, str], float]) -> dict[tuple[str, str],
 
 def check_domain(domain: Domain, source: str) -> None:
     """Raise :class:`DomainError` naming the entry when the domain is inconsistent: names,
-    references, the two kinds of arcs, durations in ``[0, MAX_TIME]`` and capacities in
-    ``[1, MAX_CAPACITY]``."""
+    references, the two kinds of arcs, durations in ``[0, MAX_TIME]``, capacities in
+    ``[1, MAX_CAPACITY]`` and no end-effector holding more objects at t = 0 than its
+    capacity."""
     ees: dict[str, EndEffector] = {}
     for i, e in enumerate(domain.end_effectors):
         entry = f"end_effectors[{i}] ({e.name})"
@@ -305,6 +306,7 @@ def check_domain(domain: Domain, source: str) -> None:
             _check_duration(d, source, f"{entry} travel {a}->{b}")
     names: set[str] = set()
     graphs: dict[int, set[State]] = {}  # objects that share their arcs are checked once
+    held: dict[str, list[str]] = {}
     for i, o in enumerate(domain.objects):
         entry = f"objects[{i}] ({o.name})"
         if o.name in names:
@@ -321,6 +323,17 @@ def check_domain(domain: Domain, source: str) -> None:
                 raise DomainError(
                     source, f"{entry} {label}", f"state {st} is not a node of the object's graph"
                 )
+        holders = held.setdefault(o.initial.ee, [])
+        holders.append(o.name)
+        capacity = ees[o.initial.ee].capacity
+        if len(holders) > capacity:
+            who = [x.name for x in domain.objects if x.initial.ee == o.initial.ee]
+            raise DomainError(
+                source,
+                f"{entry} initial",
+                f"end-effector {o.initial.ee} holds {len(who)} objects at t=0 "
+                f"({known(who, limit=6).removeprefix('known: ')}) but its capacity is {capacity}",
+            )
 
 
 def _check_arcs(
