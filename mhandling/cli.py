@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 import typer.rich_utils
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from mhandling.errors import MhandlingError, PlanningError
@@ -103,10 +104,12 @@ def graph(
     loaded = load_input(input)
     _write(json_out, loaded.domain.dump)
     arcs = sum(len(o.arcs) for o in loaded.domain.objects)
-    console.print(
+    console.print(  # plain text: the highlighter is quadratic in a long name
         f"{loaded.domain.scenario}: {len(loaded.domain.end_effectors)} end-effectors, "
         f"{len(loaded.domain.workspaces)} workspaces, {len(loaded.domain.objects)} objects, "
-        f"{arcs} arcs -> {json_out}"
+        f"{arcs} arcs -> {json_out}",
+        highlight=False,
+        markup=False,
     )
 
 
@@ -124,7 +127,7 @@ def compile_(
         raise PlanningError(f"{input}: only a scenario (YAML) can be compiled into a database")
     scenario = loaded.scenario
     _write(output, lambda p: compile_scenario(scenario, p))
-    console.print(f"{scenario.name} -> {output}")
+    console.print(f"{scenario.name} -> {output}", highlight=False, markup=False)
 
 
 @app.command()
@@ -224,13 +227,23 @@ def plan(
             console.print(str(rejection), highlight=False, markup=False, soft_wrap=True)
     seconds = time.perf_counter() - t0
     how = planner if planner == "cpsat" else f"{planner}, order {order}"
-    table = Table(title=f"{domain.scenario}: planner {how}, makespan {result.makespan:.3f} s")
+    # names and reasons are data, not markup: "[/x]" in a name must not break the table
+    table = Table(
+        title=f"{escape(domain.scenario)}: planner {how}, makespan {result.makespan:.3f} s"
+    )
     for col in ("object", "status", "start [s]", "delivered [s]", "steps", "reason"):
         table.add_column(col)
     for op in result.objects:
         start = f"{op.steps[0].start:.3f}" if op.steps else "-"
         done = "-" if op.delivered_at is None else f"{op.delivered_at:.3f}"
-        table.add_row(op.name, op.status.value, start, done, str(len(op.steps)), op.reason or "")
+        table.add_row(
+            escape(op.name),
+            op.status.value,
+            start,
+            done,
+            str(len(op.steps)),
+            escape(op.reason or ""),
+        )
     console.print(table)
     console.print(
         f"planned {len(result.planned)}, skipped {len(result.skipped)}, "
