@@ -5,8 +5,11 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 import sqlite3
+import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -405,3 +408,378 @@ def test_validate_exit_status(
         ["validate", str(EXAMPLES / "plan-invalid.json"), "--domain", domain], capsys, monkeypatch
     )
     assert code == 1 and "invalid: 5 violation(s)" in out
+
+
+# ----------------------------------------------------------------- one validated reader
+#
+# The findings of issue 13: each class of input that gave a traceback, a hang, a silent
+# acceptance or a broken message gets exit 2 and one line on stderr naming the file and the
+# entry, no traceback. Where the finding was a hang, the command line runs in a subprocess
+# with a timeout, as a user runs it.
+
+ROOT = Path(__file__).resolve().parents[1]
+BIG = "1" + "0" * 400  # beyond the range of a float
+DIGITS = "9" * 5000  # beyond Python's 4,300 digits of int()
+
+
+def cli(args: list[str], timeout: float = 20.0) -> tuple[int, str, str, float]:
+    """``mhandling ARGS`` in a subprocess: exit status, stdout, stderr and seconds taken."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    code = "from mhandling.cli import main; main()"
+    t0 = time.perf_counter()
+    proc = subprocess.run(
+        [sys.executable, "-c", code, *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=timeout,
+        check=False,
+    )
+    return proc.returncode, proc.stdout, proc.stderr, time.perf_counter() - t0
+
+
+def one_line(code: int, out: str, err: str, path: Path | str, entry: str, fragment: str) -> str:
+    """Assert exit 2 and one line ``error: PATH: ENTRY...FRAGMENT`` on stderr; return it."""
+    assert code == 2, (out, err)
+    assert "Traceback" not in err and "Traceback" not in out, err
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"error: {path}: {entry}"), lines[0]
+    assert fragment in lines[0], lines[0]
+    assert len(lines[0]) < 400, lines[0]
+    return lines[0]
+
+
+def in_time(
+    args: list[str], path: Path | str, entry: str, fragment: str, timeout: float = 20.0
+) -> float:
+    """``one_line`` of ``mhandling ARGS`` run in a subprocess; the seconds it took."""
+    code, out, err, seconds = cli(args, timeout)
+    one_line(code, out, err, path, entry, fragment)
+    return seconds
+
+
+@pytest.fixture
+def refused(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> Any:
+    """``refused(args, path, entry, fragment)``: ``one_line`` of ``mhandling ARGS``, run in
+    this process."""
+
+    def check(args: list[str], path: Path | str, entry: str, fragment: str) -> str:
+        return one_line(*run(args, capsys, monkeypatch), path, entry, fragment)
+
+    return check
+
+
+def base_yaml() -> str:
+    return yaml.safe_dump(BASE, sort_keys=False)
+
+
+def write(tmp_path: Path, name: str, text: str) -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def plan_json() -> dict[str, Any]:
+    plan = json.loads((EXAMPLES / "plan-valid.json").read_text())
+    plan["commands"] = [{"index": 1, "start": 0.0, "actions": []}]
+    return plan
+
+
+def validate_args(path: Path) -> list[str]:
+    return ["validate", str(path), "--domain", str(EXAMPLES / "domain.json")]
+
+
+@pytest.mark.parametrize(
+    ("number", "fragment"),
+    [(BIG, "an integer of 401 digits"), (DIGITS, "an integer of 5000 digits")],
+)
+def test_huge_integers_in_every_reader(
+    refused: Any, number: str, fragment: str, tmp_path: Path
+) -> None:
+    path = write(tmp_path, "s.yaml", base_yaml().replace("release: 0", f"release: {number}"))
+    refused(["plan", str(path)], path, "objects[0].release", fragment)
+    text = json.dumps(domain_json()).replace('"release": 1.08', f'"release": {number}', 1)
+    path = write(tmp_path, "d.json", text)
+    refused(["plan", str(path)], path, "objects[0].release", fragment)
+    plan = plan_json()
+    plan["objects"][0]["steps"][0]["start"] = "@"
+    path = write(tmp_path, "p.json", json.dumps(plan).replace('"@"', number))
+    refused(validate_args(path), path, "objects[0].steps[0].start", fragment)
+
+
+def test_non_finite_numbers(refused: Any, tmp_path: Path) -> None:
+    path = write(tmp_path, "s.yaml", base_yaml().replace("release: 0", "release: .inf"))
+    refused(["plan", str(path)], path, "objects[0].release", "expected a finite number")
+    text = json.dumps(domain_json()).replace('"release": 1.08', '"release": 1e400', 1)
+    path = write(tmp_path, "d.json", text)
+    refused(["plan", str(path)], path, "objects[0].release", "expected a finite number")
+    text = json.dumps(domain_json()).replace('"release": 1.08', '"release": NaN', 1)
+    path = write(tmp_path, "d.json", text)
+    refused(["plan", str(path)], path, "objects[0].release", "NaN is not a number")
+
+
+@pytest.mark.parametrize("depth", [100, 1000])
+def test_deep_nesting(refused: Any, depth: int, tmp_path: Path) -> None:
+    nest = "[" * depth + "]" * depth
+    path = write(tmp_path, "s.yaml", base_yaml() + f"layout: {nest}\n")
+    entry = "layout[0]" if depth == 100 else "line "
+    fragment = "nested deeper than 32" if depth == 100 else "maximum nesting depth"
+    refused(["plan", str(path)], path, entry, fragment)
+    path = write(tmp_path, "d.json", '{"a": ' + nest + "}")
+    entry = "a[0]" if depth == 100 else "line 1 column 38"
+    refused(["plan", str(path)], path, entry, "nested deeper than 32 levels")
+
+
+def test_capacity_beyond_range(refused: Any, tmp_path: Path) -> None:
+    path = write_yaml(tmp_path, mutate(lambda d: d["end_effectors"][0].update(capacity=2**63)))
+    refused(["plan", str(path)], path, "end_effectors[0].capacity", "beyond the limit")
+    path = write_yaml(tmp_path, mutate(lambda d: d["end_effectors"][0].update(capacity=10**7)))
+    refused(["plan", str(path)], path, "end_effectors[0] (left).capacity", "at most 1000000")
+    data = domain_json()
+    data["end_effectors"][0]["capacity"] = 2**40
+    path = write(tmp_path, "d.json", json.dumps(data))
+    refused(["plan", str(path)], path, "end_effectors[0] (table_in)", "capacity must be at most")
+
+
+@pytest.mark.parametrize(
+    ("fn", "entry", "fragment"),
+    [
+        (
+            lambda d: d["object_types"]["cube"].update(model=["a"]),
+            "object_types.cube.model",
+            "expected a name, got ['a']",
+        ),
+        (
+            lambda d: d["end_effectors"][1].update(model={"a": 1}),
+            "end_effectors[1] (arm).model",
+            "expected a name, got {'a': 1}",
+        ),
+        (
+            lambda d: d["workspaces"][0].update(reached_by=[["left"]]),
+            "workspaces[0] (a).reached_by",
+            "expected an end-effector name, got ['left']",
+        ),
+        (
+            lambda d: d["end_effectors"][1].update(routes=[[["a"], "b"]]),
+            "end_effectors[1] (arm).routes[0]",
+            "expected a workspace name, got ['a']",
+        ),
+        (
+            lambda d: d.update(workspaces={"derive": True, "min_cover": "two"}),
+            "workspaces.min_cover",
+            "expected an integer, got 'two'",
+        ),
+        (
+            lambda d: d.update(workspaces={"derive": True, "min_cover": -7}),
+            "workspaces.min_cover",
+            "must be at least 1, got -7",
+        ),
+        (
+            lambda d: d.update(exchanges={"allow": [["left.bottom", "arm.nope"]]}),
+            "exchanges.allow[0]",
+            "arm has no grasp 'nope'",
+        ),
+        (
+            lambda d: d.update(description=["not", "text"]),
+            "description",
+            "expected text",
+        ),
+    ],
+)
+def test_wrong_types_and_references(
+    refused: Any, fn: Any, entry: str, fragment: str, tmp_path: Path
+) -> None:
+    path = write_yaml(tmp_path, mutate(fn))
+    refused(["plan", str(path)], path, entry, fragment)
+    refused(["graph", str(path), "--json", str(tmp_path / "g.json")], path, entry, fragment)
+
+
+def test_names_are_bounded_printable_text(
+    refused: Any,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    path = write_yaml(tmp_path, mutate(lambda d: d["objects"][0].update(name="c\nx")))
+    line = refused(["plan", str(path)], path, "objects[0].name", "'c\\nx'")
+    assert "must be printable" in line
+    path = write_yaml(tmp_path, mutate(lambda d: d["objects"][0]["goal"].update(ee="ri\x1bght")))
+    refused(["plan", str(path)], path, "objects[0] (c1).goal.ee", "'ri\\x1bght'")
+    data = domain_json()
+    data["objects"][0]["name"] = "o\ud800"
+    path = write(tmp_path, "d.json", json.dumps(data))
+    refused(["plan", str(path)], path, "objects[0].name", "lone surrogate character: 'o\\ud800'")
+    # 40,000 characters took `graph` 16 s (its summary line went through a quadratic
+    # highlighter): refused at once, and the longest allowed name is fast
+    path = write_yaml(tmp_path, mutate(lambda d: d.update(name="x" * 40_000)))
+    seconds = in_time(
+        ["graph", str(path), "--json", str(tmp_path / "g.json")], path, "name", "limit of 200"
+    )
+    assert seconds < 10
+    path = write_yaml(tmp_path, mutate(lambda d: d.update(name="[/x]" + "x" * 196)))
+    code, out, err, seconds = cli(["graph", str(path), "--json", str(tmp_path / "g.json")])
+    assert code == 0 and seconds < 10, err
+    code, out, err = run(["plan", str(path)], capsys, monkeypatch)  # a name is not markup
+    assert code == 0 and "[/x]xxx" in out, err
+
+
+@pytest.mark.parametrize(
+    ("change", "entry", "fragment"),
+    [
+        ({"index": "1"}, "commands[0].index", "expected an integer, got '1'"),
+        ({"index": None}, "commands[0].index", "expected an integer, got None"),
+        ({"index": "NaN"}, "commands[0].index", "NaN is not a number"),
+        ({"index": 1.5}, "commands[0].index", "expected an integer, got 1.5"),
+    ],
+)
+def test_bad_plan_commands(
+    refused: Any, change: dict[str, Any], entry: str, fragment: str, tmp_path: Path
+) -> None:
+    plan = plan_json()
+    plan["commands"][0].update(change)
+    text = json.dumps(plan).replace('"NaN"', "NaN")
+    path = write(tmp_path, "p.json", text)
+    refused(validate_args(path), path, entry, fragment)
+
+
+def test_plan_commands_must_be_a_list(refused: Any, tmp_path: Path) -> None:
+    plan = plan_json()
+    plan["commands"] = 7
+    path = write(tmp_path, "p.json", json.dumps(plan))
+    refused(validate_args(path), path, "commands", "expected a list, got int")
+
+
+@pytest.mark.parametrize(
+    ("sql", "entry", "fragment"),
+    [
+        ("DELETE FROM meta WHERE key = 'scenario'", "meta", "no 'scenario' row"),
+        (
+            "UPDATE end_effectors SET capacity = 'two' WHERE idx = 0",
+            "end_effectors row 1.capacity",
+            "expected an integer, got 'two'",
+        ),
+        (
+            "UPDATE objects SET name = NULL WHERE idx = 0",
+            "objects row 1.name",
+            "expected a name, got None",
+        ),
+        (
+            "UPDATE travel SET duration = 1e300 WHERE rowid = 1",
+            "travel row 1.duration",
+            "must be at most 1e+09",
+        ),
+    ],
+)
+def test_bad_database_rows(
+    refused: Any, sql: str, entry: str, fragment: str, tmp_path: Path
+) -> None:
+    from mhandling.database import compile_scenario
+    from mhandling.scenario import load_scenario
+
+    path = tmp_path / "f.db"
+    compile_scenario(load_scenario(write_yaml(tmp_path, BASE)), path)
+    con = sqlite3.connect(path)
+    con.execute(sql)
+    con.commit()
+    con.close()
+    refused(["plan", str(path)], path, entry, fragment)
+
+
+# ----------------------------------------------------------------- YAML: loader and limits
+
+
+def test_yaml_is_read_with_the_c_loader() -> None:
+    from mhandling.checks import _Loader
+
+    if yaml.__with_libyaml__:
+        assert issubclass(_Loader, yaml.CSafeLoader)
+
+
+def test_repeated_keys_are_refused(refused: Any, tmp_path: Path) -> None:
+    # a second `objects:` replaced the first: 0 objects planned and exit 0
+    path = write(tmp_path, "s.yaml", base_yaml() + "objects: []\n")
+    refused(["plan", str(path)], path, "line 89 column 1", "duplicate key 'objects' (first at")
+    twice = base_yaml().replace(
+        "object_types:\n  cube:", "object_types:\n  cube:\n    grasps: {top: [top]}\n  cube:"
+    )
+    path = write(tmp_path, "s.yaml", twice)
+    refused(["plan", str(path)], path, "line 6 column 3", "duplicate key 'cube' (first at line 4)")
+    # 1 and '1' were merged into one type '1'
+    keys = base_yaml().replace(
+        "object_types:\n", "object_types:\n  1: {grasps: {g: [f]}}\n  '1': {grasps: {g: [f]}}\n"
+    )
+    path = write(tmp_path, "s.yaml", keys)
+    refused(["plan", str(path)], path, "object_types", "expected a name as key, got 1")
+
+
+def test_yaml_aliases_are_limited(tmp_path: Path) -> None:
+    # nine levels of nine aliases: 48 s, then a traceback; in a name, a 72 MB error line
+    levels = "".join(
+        f"x{i}: &{chr(98 + i)} [{', '.join(['*' + chr(97 + i)] * 9)}]\n" for i in range(8)
+    )
+    bomb = "a0: &a [x, x, x, x, x, x, x, x, x]\n" + levels
+    path = write(tmp_path, "s.yaml", bomb + base_yaml().replace("name: tiny", "name: *i"))
+    seconds = in_time(["plan", str(path)], path, "x5[", "values in the document", timeout=30)
+    assert seconds < 10
+    many = "".join(f"k{i}: *a\n" for i in range(101))
+    path = write(tmp_path, "s.yaml", "a0: &a [1]\n" + many + base_yaml())
+    in_time(["plan", str(path)], path, "line 1 column 5", "more than 100 uses of aliases")
+    few = base_yaml().replace("name: tiny", "name: &n tiny\ndescription: *n")
+    code, _, err, _ = cli(["plan", str(write(tmp_path, "s.yaml", few))])
+    assert code == 0, err
+
+
+def test_file_size_is_limited_and_large_files_are_fast(tmp_path: Path) -> None:
+    # a 10 MB scenario took 50 s in the pure-Python loader: the limit is 2 MiB, checked before
+    # reading, and a file just below it is read in a few seconds
+    big = write(tmp_path, "big.yaml", base_yaml() + "#" * (10 * 2**20) + "\n")
+    seconds = in_time(["plan", str(big)], big, "file of", "larger than the limit of 2 MiB")
+    assert seconds < 5
+    data = mutate(lambda d: d["end_effectors"][0].update(capacity=100_000))
+    one = json.dumps(data.pop("objects")[0])  # flow style, which YAML reads too
+    text = yaml.safe_dump(data, sort_keys=False) + "objects:\n"
+    n = 11_500
+    text += "".join(f"- {one.replace('c1', f'c{k}')}\n" for k in range(n - 1))
+    text += f"- {one.replace('c1', 'last').replace('cube', 'ball')}\n"
+    path = write(tmp_path, "large.yaml", text)
+    assert 1.5 * 2**20 < path.stat().st_size < 2 * 2**20
+    seconds = in_time(
+        ["plan", str(path)], path, f"objects[{n - 1}] (last).type", "unknown object type 'ball'"
+    )
+    assert seconds < 10
+
+
+# ----------------------------------------------------------------- graph and plan agree
+
+
+def test_over_capacity_at_t0_is_refused_by_graph_and_plan(refused: Any, tmp_path: Path) -> None:
+    def three(d: dict[str, Any]) -> None:
+        d["end_effectors"][0]["capacity"] = 1
+        for k in (2, 3):
+            d["objects"].append({**copy.deepcopy(d["objects"][0]), "name": f"c{k}"})
+
+    path = write_yaml(tmp_path, mutate(three))
+    fragment = "end-effector left holds 3 objects at t=0 (c1, c2, c3) but its capacity is 1"
+    for args in (["plan", str(path)], ["graph", str(path), "--json", str(tmp_path / "g.json")]):
+        refused(args, path, "objects[1] (c2) initial", fragment)
+    assert not (tmp_path / "g.json").exists()
+
+
+# ----------------------------------------------------------------- messages
+
+
+def test_messages_are_one_short_escaped_line() -> None:
+    from mhandling.errors import PlanningError, ScenarioError, excerpt
+
+    assert excerpt("x" * 1000) == "'" + "x" * 38 + "…"
+    assert excerpt("a\nb\x00") == "'a\\nb\\x00'"
+    assert excerpt(10**5000).startswith("an integer of about 500")
+    bomb: list[Any] = ["x"] * 9
+    for _ in range(9):
+        bomb = [bomb] * 9
+    t0 = time.perf_counter()
+    assert len(excerpt(bomb)) <= 40 and time.perf_counter() - t0 < 1
+    msg = str(ScenarioError("a\nb.yaml", "objects[0] (c\n1)", "bad\rvalue"))
+    assert msg == "a\\nb.yaml: objects[0] (c\\n1): bad\\rvalue"
+    assert "\n" not in str(PlanningError("two\nlines"))
