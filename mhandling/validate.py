@@ -38,7 +38,7 @@ from collections.abc import Iterable, Iterator, Mapping
 
 from mhandling import jsonout
 from mhandling.domain import Domain, ObjectSpec, State
-from mhandling.errors import OutputError
+from mhandling.errors import InputError, OutputError
 from mhandling.plan import ObjectPlan, Plan, Status, Step, holds_of, plan_from_json
 from mhandling.timeline import INF, Hold
 
@@ -291,7 +291,12 @@ def checked_json(
         if not math.isfinite(t):
             raise OutputError(source, entry, f"time {t} is not a finite number; not written")
     text = jsonout.dumps(plan.to_json(), source)
-    problems = validate_plan(plan_from_json(json.loads(text), source), domain, rejected)
+    try:
+        again = plan_from_json(json.loads(text), source)
+    except InputError as exc:  # beyond the reader's limits: the file would be refused
+        why = f"its file would be refused ({exc.problem}); not written"
+        raise OutputError(source, "plan", why) from None
+    problems = validate_plan(again, domain, rejected)
     if problems:
         latest = max(abs(t) for t in (*(t for _, t in _times(plan)), *_durations(domain)))
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sqlite3
 import sys
 from pathlib import Path
@@ -191,37 +192,63 @@ def _scaled(tmp_path: Path, key: str, value: float, first_only: bool = True) -> 
 
 
 @pytest.mark.parametrize(
-    ("key", "value", "first_only", "entry", "problem"),
+    ("key", "value", "first_only"),
     [
         # an infinite lower bound (a NaN gap) used to be written as Infinity and NaN
-        ("move_overhead", 1.0e308, True, "lower_bound", "inf is not a finite number"),
+        ("move_overhead", 1.0e308, True),
         # 2e20 s handlings: 2e20 + 1 == 2e20, steps lasted 0 s once planned and written
-        ("handling_time", 1.0e20, True, "plan", "do not keep the microsecond"),
+        ("handling_time", 1.0e20, True),
         # every travel overflows: objects were skipped although their graph has a path
-        ("move_overhead", 1.0e308, False, "plan", "do not keep the microsecond"),
+        ("move_overhead", 1.0e308, False),
     ],
 )
-def test_a_plan_its_json_cannot_hold_is_refused_and_not_written(
+def test_durations_a_plan_file_cannot_hold_are_refused_and_nothing_is_written(
     tmp_path: Path,
     capsys: pytest.CaptureFixture[str],
     monkeypatch: pytest.MonkeyPatch,
     key: str,
     value: float,
     first_only: bool,
-    entry: str,
-    problem: str,
 ) -> None:
+    """The input's limits refuse them first (the entry named), before any plan is made."""
     from tests.test_bad_input import expect_error
 
     source = _scaled(tmp_path, key, value, first_only)
     out = tmp_path / "plan.json"
-    line = expect_error(
+    expect_error(
         ["plan", str(source), "--json", str(out)],
-        [f"error: {source}: {entry}: ", problem, "not written"],
+        [f"error: {source}: end_effectors[", f"].{key}: ", "beyond the limit"],
         capsys,
         monkeypatch,
     )
-    assert not out.exists(), line
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("extra", "problem"),
+    [(1.0e20, "beyond the limit"), (math.inf, "plan: ")],
+)
+def test_a_plan_its_json_cannot_hold_is_refused_on_its_own(extra: float, problem: str) -> None:
+    """Without the input's limits (a domain made in code), the output check alone refuses a
+    plan whose times are not finite or too large for the plan format's microsecond."""
+    import dataclasses
+
+    from mhandling.errors import OutputError
+    from mhandling.validate import checked_json
+
+    domain = load_input("two_arms_two_mobiles").domain
+    huge = dataclasses.replace(
+        domain,
+        objects=tuple(
+            dataclasses.replace(
+                o, arcs=tuple(dataclasses.replace(a, duration=a.duration + extra) for a in o.arcs)
+            )
+            for o in domain.objects
+        ),
+    )
+    with pytest.raises(OutputError, match=problem) as exc:
+        checked_json(plan_domain(huge), huge, "made-in-code")
+    assert str(exc.value).startswith("made-in-code: ") and "not written" in str(exc.value)
 
 
 def test_plan_files_are_strict_json_checked_as_read_back(tmp_path: Path) -> None:
