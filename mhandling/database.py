@@ -271,6 +271,18 @@ class _Rows:
         raise ValueError(kind)
 
 
+def _refuse_unknown(
+    source: str, table: str, column: str, first: dict[str, int], known: set[str], what: str
+) -> None:
+    """Refuse a row whose ``column`` names no ``what`` of ``known`` (it would be dropped
+    silently); ``first`` maps each name to the first row (1-based) that gives it."""
+    for name, k in first.items():
+        if name not in known:
+            raise DatabaseError(
+                source, f"{table} row {k}.{column}", f"unknown {what} {excerpt(name)}"
+            )
+
+
 def domain_from_db(con: sqlite3.Connection, source: str = "<database>") -> Domain:
     """Build the :class:`Domain` from the tables (``GetInformationFromDB``), every value
     checked first."""
@@ -280,14 +292,17 @@ def domain_from_db(con: sqlite3.Connection, source: str = "<database>") -> Domai
         raise DatabaseError(source, "meta", "no 'scenario' row")
     scenario = db.r.name(meta[0], "meta.scenario")
     travel: dict[str, dict[tuple[str, str], float]] = defaultdict(dict)
-    for ee, a, b, d in db.rows("travel", "ee, from_ws, to_ws, duration", "nnnd"):
+    travel_row: dict[str, int] = {}
+    for k, (ee, a, b, d) in enumerate(db.rows("travel", "ee, from_ws, to_ws, duration", "nnnd")):
         travel[ee][(a, b)] = d
+        travel_row.setdefault(ee, k + 1)
     ees = tuple(
         EndEffector(name, kind, movable, capacity, home, dict(travel.get(name, {})))
         for name, kind, movable, capacity, home in db.rows(
             "end_effectors", "name, kind, movable, capacity, home", "nnfco", "ORDER BY idx"
         )
     )
+    _refuse_unknown(source, "travel", "ee", travel_row, {e.name for e in ees}, "end-effector")
     workspaces = tuple(
         Workspace(name, ((x0, y0, z0), (x1, y1, z1)))
         for name, x0, y0, z0, x1, y1, z1 in db.rows(
@@ -295,10 +310,22 @@ def domain_from_db(con: sqlite3.Connection, source: str = "<database>") -> Domai
         )
     )
     displacements: dict[str, list[tuple[str, str, float]]] = defaultdict(list)
-    for ee, a, b, d in db.rows(
-        "displacements", "ee, from_ws, to_ws, duration", "nnnd", "ORDER BY rowid"
+    displacement_row: dict[str, int] = {}
+    for k, (ee, a, b, d) in enumerate(
+        db.rows("displacements", "ee, from_ws, to_ws, duration", "nnnd", "ORDER BY rowid")
     ):
         displacements[ee].append((a, b, d))
+        displacement_row.setdefault(ee, k + 1)
+    _refuse_unknown(
+        source, "displacements", "ee", displacement_row, {e.name for e in ees}, "end-effector"
+    )
+    types = {t for (t,) in db.rows("object_types", "name", "n")}
+    for table in ("grasps", "grasp_transitions"):
+        rows = enumerate(db.rows(table, "object_type", "n", "ORDER BY rowid"))
+        first: dict[str, int] = {}
+        for k, (t,) in rows:
+            first.setdefault(t, k + 1)
+        _refuse_unknown(source, table, "object_type", first, types, "object type")
     arcs_by_type: dict[str, tuple[Arc, ...]] = {}
     for (tname,) in db.rows("object_types", "name", "n", "ORDER BY rowid"):
         arcs: list[Arc] = []

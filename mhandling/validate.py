@@ -130,6 +130,7 @@ def _check_skips(
         queue = list(entries)  # planned in plan order (FIFO) when the plan does not say
     final = Counter(final_holder(objects[n], op) for n, op in entries.items())
     capacity = {e.name: e.capacity for e in domain.end_effectors}
+    stranded = _stranded(domain)
     before: Counter[str] = Counter()  # final holders of the objects before in the queue
     after = Counter(objects[name].initial.ee for name in queue)  # initial holders of the rest
     errors = []
@@ -138,10 +139,10 @@ def _check_skips(
         after[obj.initial.ee] -= 1
         if op.status is Status.SKIPPED and op.reason:
             arcs = set(rejected.get(name, ()))
-            turn = {e for e, cap in capacity.items() if before[e] + after[e] >= cap}
+            turn = stranded | {e for e, cap in capacity.items() if before[e] + after[e] >= cap}
             path = _open_path(obj, turn, op.reason, arcs)
             others = final - Counter([obj.initial.ee])  # every other object where it ends
-            last = {e for e, cap in capacity.items() if others[e] >= cap}
+            last = stranded | {e for e, cap in capacity.items() if others[e] >= cap}
             if path is not None and _open_path(obj, last, op.reason, arcs) is not None:
                 errors.append(
                     f"{name}: skipped ({op.reason}), but a path of {len(path)} arc(s) of its "
@@ -151,6 +152,25 @@ def _check_skips(
                 )
         before[final_holder(obj, op)] += 1
     return errors
+
+
+def _stranded(domain: Domain) -> set[str]:
+    """Movable end-effectors whose empty travel does not join every two workspaces they hold
+    objects in (or start in): whether one can come to take an object depends on where earlier
+    objects left it, so V0 counts no path through them as certainly open."""
+    places: dict[str, set[str]] = {}
+    for o in domain.objects:
+        for a in o.arcs:
+            for st in (a.source, a.target):
+                places.setdefault(st.ee, set()).add(st.workspace)
+    out = set()
+    for e in domain.end_effectors:
+        if not e.movable:
+            continue
+        where = places.get(e.name, set()) | ({e.home} if e.home is not None else set())
+        if any(math.isinf(domain.travel_time(e.name, a, b)) for a in where for b in where):
+            out.add(e.name)
+    return out
 
 
 def final_holder(obj: ObjectSpec, op: ObjectPlan) -> str:

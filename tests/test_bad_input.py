@@ -669,6 +669,22 @@ def test_plan_commands_must_be_a_list(refused: Any, tmp_path: Path) -> None:
             "travel row 1.duration",
             "must be at most 1e+09",
         ),
+        # rows naming nothing used to be dropped silently (found by tests/fuzz)
+        (
+            "UPDATE travel SET ee = 'ghost' WHERE rowid = 1",
+            "travel row 1.ee",
+            "unknown end-effector 'ghost'",
+        ),
+        (
+            "UPDATE displacements SET ee = 'ghost' WHERE rowid = 1",
+            "displacements row 1.ee",
+            "unknown end-effector 'ghost'",
+        ),
+        (
+            "UPDATE grasps SET object_type = 'sphere' WHERE rowid = 1",
+            "grasps row 1.object_type",
+            "unknown object type 'sphere'",
+        ),
     ],
 )
 def test_bad_database_rows(

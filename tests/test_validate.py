@@ -321,3 +321,26 @@ def test_v0_arcs_rejected_by_the_checker_justify_a_skip_when_named() -> None:
     assert problem.startswith(f"{obj.name}: skipped (the kinematic check said no), but a path")
     assert validate_plan(vague, domain, {obj.name: [direct, detour]}) == []
     assert validate_plan(vague, domain, {obj.name: [direct]}) != []  # the detour is open
+
+
+def test_v0_a_robot_that_cannot_travel_back_empty_makes_no_path_certain() -> None:
+    """A movable end-effector whose empty travel does not join its workspaces (KL cannot come
+    back to the left table) may leave objects that the planner must skip: V0 does not call
+    those skips unjustified (found by tests/fuzz), but still does once KL can travel again."""
+    from mhandling.inputs import load_input
+
+    domain = load_input("two_arms_two_mobiles").domain
+    kl = domain.ee("KL")
+    one_way = {k: d for k, d in kl.travel.items() if k != ("left_exchange", "left_table")}
+    stranded = dataclasses.replace(
+        domain,
+        end_effectors=tuple(
+            dataclasses.replace(e, travel=one_way) if e.name == "KL" else e
+            for e in domain.end_effectors
+        ),
+    ).check()
+    plan = plan_domain(stranded)
+    assert plan.skipped  # the planner cannot bring KL back to take the objects
+    assert validate_plan(plan, stranded) == []
+    problems = validate_plan(plan, domain)
+    assert problems and all(": skipped (" in p for p in problems)

@@ -211,7 +211,11 @@ def _database_case(data: st.DataObject) -> None:
                     if isinstance(value, float) and math.isnan(value):
                         value = None
                     row = data.draw(st.sampled_from(rows))
-                    db.execute(f"UPDATE {table} SET {column} = ? WHERE rowid = ?", (value, row))
+                    update = f"UPDATE {table} SET {column} = ? WHERE rowid = ?"
+                    try:
+                        db.execute(update, (value, row))
+                    except sqlite3.IntegrityError:  # SQLite itself refused this change
+                        return
             elif op == "empty":
                 db.execute(f"DELETE FROM {table}")
             else:
