@@ -28,7 +28,7 @@ from mhandling.domain import Arc, Domain, ObjectSpec, State
 from mhandling.errors import PlanningError
 from mhandling.graph import SearchGraph
 from mhandling.plan import ObjectPlan, Plan, Status, Step, holds_of
-from mhandling.search import EPS, SEARCHES, TimedPath
+from mhandling.search import EPS, SEARCHES, Found, TimedPath
 from mhandling.timeline import INF, Hold, Timeline, build_timelines
 
 #: ``checker(object, steps) -> rejected arc or None``.
@@ -200,7 +200,7 @@ def _plan_object(
     obj: ObjectSpec,
     graph: SearchGraph,
     timelines: Mapping[str, Timeline],
-    search: Callable[..., TimedPath | None],
+    search: Callable[..., Found | None],
     checker: Checker | None,
     timing: str,
     max_backtracks: int,
@@ -218,13 +218,12 @@ def _plan_object(
     for _ in range(max_backtracks + 1):
         if stats is not None:
             stats.searches += 1
-        path = search(obj, graph, timelines)
-        if path is None:
+        found = search(obj, graph, timelines)
+        if found is None:
             if not graph.has_static_path(obj.initial):
                 return _plan_object(obj, graph, timelines, search, None, timing, 0, None)
             return ObjectPlan(obj.name, Status.SKIPPED, (), _blocked_reason(obj, graph, timelines))
-        if timing == "late":
-            path = shift_late(obj, path, timelines)
+        path = shift_late(found, timelines) if timing == "late" else found.path
         steps = tuple(Step.of(arc, tau) for arc, tau in path)
         if checker is None:
             return ObjectPlan(obj.name, Status.PLANNED, steps)
@@ -258,20 +257,24 @@ def _blocked_reason(obj: ObjectSpec, graph: SearchGraph, timelines: Mapping[str,
     return "no path respects the occupation of the end-effectors by earlier objects"
 
 
-def shift_late(obj: ObjectSpec, path: TimedPath, timelines: Mapping[str, Timeline]) -> TimedPath:
-    """Shift every step as late as the object's arrival and the holders' gaps allow."""
-    if not path:
-        return path
-    # the gap in which each transition's source end-effector holds the object
-    src_gaps = []
-    hold_start = 0.0
-    for arc, tau in path:
-        if arc.source.ee != arc.target.ee:
-            src_gaps.append(timelines[arc.source.ee].gap_at(hold_start))
-            hold_start = tau
-        else:
-            src_gaps.append(None)
+def shift_late(found: Found, timelines: Mapping[str, Timeline]) -> TimedPath:
+    """Shift every step as late as the object's arrival and the holders' gaps allow.
+
+    Steps are taken from the last to the first; each may end no later than the next one
+    starts, and a grasp transition, which ends the giver's hold, no later than the giver must
+    be free again: the end of the gap the search placed that hold in (less the giver's travel
+    to where it is next needed) and, for a movable end-effector of capacity one, its travel to
+    the object's own next take of it. The gap is the search's own (:attr:`Found.gaps`), never
+    found again from a time: the planner once looked it up with ``gap_at(start of the hold)``,
+    and a start one rounding step before its gap's ``lo`` (the search's start recovered as
+    ``arrival - duration``) found none, so the shift went unbounded past the next object's take
+    of the same robot (two objects on one capacity-1 end-effector, or a take before its
+    release plus travel). Arrivals stay as found: the last step does not move.
+    """
+    path = found.path
     out: TimedPath = list(path)
+    if not path:
+        return out
     latest_end = path[-1][1] + path[-1][0].duration
     next_take: dict[str, tuple[float, str]] = {}
     for k in range(len(path) - 1, -1, -1):
@@ -280,9 +283,7 @@ def shift_late(obj: ObjectSpec, path: TimedPath, timelines: Mapping[str, Timelin
         if arc.source.ee != arc.target.ee:
             ws = arc.source.workspace
             tl = timelines[arc.source.ee]
-            gap = src_gaps[k]
-            if gap is not None:
-                end = min(end, tl.end_for(gap, ws))
+            end = min(end, tl.end_for(found.gaps[k], ws))
             if tl.tracks_travel and arc.source.ee in next_take:
                 t2, ws2 = next_take[arc.source.ee]
                 end = min(end, t2 - tl.travel(ws, ws2))

@@ -1,7 +1,7 @@
 """Shortest-time search for one object on its time-varying graph.
 
-Two searches share one interface, ``search(obj, graph, timelines) -> [(arc, start), ...]`` or
-``None``:
+Two searches share one interface, ``search(obj, graph, timelines) -> Found`` (the timed arcs
+``[(arc, start), ...]`` and the gap of each hold) or ``None``:
 
 * :func:`sipp_search` (planner ``sipp``, the default): Safe Interval Path Planning (Phillips and
   Likhachev, 2011) over (state, gap of the holding end-effector). With waiting allowed in nodes
@@ -29,6 +29,8 @@ from __future__ import annotations
 import heapq
 import itertools
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
 
 from mhandling.domain import Arc, ObjectSpec, State
 from mhandling.graph import SearchGraph
@@ -39,7 +41,23 @@ EPS = 1e-9
 #: A timed path: each arc with its start time [s].
 TimedPath = list[tuple[Arc, float]]
 
-Search = Callable[[ObjectSpec, SearchGraph, Mapping[str, Timeline]], TimedPath | None]
+
+@dataclass(frozen=True)
+class Found:
+    """A path a search found: its timed arcs, and per arc the gap it was placed in.
+
+    ``gaps[k]`` is the gap of the timeline of ``path[k]``'s *source* end-effector in which the
+    object is held when arc ``k`` starts: the gap the search chose for that hold. Whoever
+    moves the steps afterwards (:func:`mhandling.planner.shift_late`) must keep each hold inside
+    its gap, and takes the gap from here rather than looking it up again by time: a start
+    time one rounding step before its gap's ``lo`` would find no gap at all.
+    """
+
+    path: TimedPath
+    gaps: tuple[Gap, ...]
+
+
+Search = Callable[[ObjectSpec, SearchGraph, Mapping[str, Timeline]], Found | None]
 
 
 def _own_release(
@@ -60,13 +78,15 @@ def _start_gap(obj: ObjectSpec, timelines: Mapping[str, Timeline]) -> Gap | None
 
 def sipp_search(
     obj: ObjectSpec, graph: SearchGraph, timelines: Mapping[str, Timeline]
-) -> TimedPath | None:
+) -> Found | None:
     """Earliest-arrival path of ``obj`` over (state, gap) pairs; ``None`` if there is none.
 
     Successors through a grasp transition are generated lazily, one gap of the taker at a time
     in time order (their arrivals, hence their A* keys, only grow): a timeline with hundreds of
     future gaps costs one heap entry per gap actually reached, not one per gap. Keys are
-    ``(state id, gap start)`` pairs of numbers.
+    ``(state id, gap start)`` pairs of numbers. A transition's start is kept as computed, not
+    recovered from its arrival by subtraction (``(tau + w) - w`` can be one rounding step below
+    ``tau``, hence below the start of the taker's gap).
     """
     h = graph.h_of
     leave = graph.leave
@@ -87,8 +107,9 @@ def sipp_search(
     # per key, the object's own last release time and workspace of each end-effector so far
     released: dict[_Key, dict[str, tuple[float, str]]] = {start: {}}
     counter = itertools.count()
-    # (f, t, tie, key, cursor): a node, or with a cursor the next gap of a transition
-    heap: list[tuple[float, float, int, _Key, tuple[_Cursor, int] | None]] = [
+    # (f, t, tie, key, cursor): a node, or with a cursor (cursor, gap index, start) the next
+    # gap of a transition
+    heap: list[tuple[float, float, int, _Key, tuple[_Cursor, int, float] | None]] = [
         (obj.release + h[s0], obj.release, next(counter), start, None)
     ]
     closed: set[_Key] = set()
@@ -116,19 +137,18 @@ def sipp_search(
             if not is_goal and tau + stay > gj.hi + EPS:
                 continue  # the taker could not hand it on before its gap closes: a dead end
             arrive = tau + w_dur
-            heappush(heap, (arrive + h[tid], arrive, next(counter), (tid, gj.lo), (cur, k2)))
+            heappush(heap, (arrive + h[tid], arrive, next(counter), (tid, gj.lo), (cur, k2, tau)))
             return
 
     while heap:
         f, t, _, key, cursor = heappop(heap)
         if cursor is not None:
-            cur, k = cursor
+            cur, k, tau = cursor
             advance(cur, k + 1)
             if key in closed or t >= best.get(key, INF) - EPS:
                 continue
             best[key] = t
             arc = cur[1]
-            tau = t - arc.duration
             parents[key] = (cur[0], arc, tau)
             gap_of[key] = cur[5].gaps[k]
             mine = dict(released[cur[0]])  # type: ignore[index]
@@ -142,7 +162,7 @@ def sipp_search(
         sid = key[0]
         gap = gap_of[key]
         if sid == goal and gap.hi == INF:
-            return _reconstruct(parents, key)
+            return _reconstruct(parents, gap_of, key)
         state = states[sid]
         tl_i = timelines[state.ee]
         for arc, tid, same_ee in out[sid]:
@@ -181,7 +201,7 @@ _Cursor = tuple[object, Arc, int, float, float, Timeline, "tuple[float, str] | N
 
 def paper_search(
     obj: ObjectSpec, graph: SearchGraph, timelines: Mapping[str, Timeline]
-) -> TimedPath | None:
+) -> Found | None:
     """The paper's time-dependent A*, then, if it finds nothing, the same search with every
     end-effector taken only once it is free for good (always possible when a path exists
     through end-effectors that earlier objects leave eventually)."""
@@ -193,7 +213,7 @@ def paper_search(
 
 def _paper_search(
     obj: ObjectSpec, graph: SearchGraph, timelines: Mapping[str, Timeline], conservative: bool
-) -> TimedPath | None:
+) -> Found | None:
     """One label (arrival, hold gap) per state; see :func:`paper_search`."""
     goal = graph.goal
     h = graph.h
@@ -214,7 +234,7 @@ def _paper_search(
         closed.add(state)
         gap = hold_gap[state]
         if state == goal:
-            return _reconstruct(parents, state) if gap.hi == INF else None
+            return _reconstruct(parents, hold_gap, state) if gap.hi == INF else None
         tl_i = timelines[state.ee]
         for arc in graph.succ[state]:
             tgt = arc.target
@@ -273,16 +293,20 @@ def _penalised_start(tl: Timeline, ws: str, t: float, hold: float) -> float:
 
 
 def _reconstruct(
-    parents: Mapping[object, tuple[object, Arc | None, float]], key: object
-) -> TimedPath:
+    parents: Mapping[Any, tuple[Any, Arc | None, float]], gap_of: Mapping[Any, Gap], key: Any
+) -> Found:
+    """The path to ``key`` with, per arc, the hold gap of the node it leaves."""
     out: TimedPath = []
+    gaps: list[Gap] = []
     while key is not None:
         parent, arc, tau = parents[key]
         if arc is not None:
             out.append((arc, tau))
+            gaps.append(gap_of[parent])
         key = parent
     out.reverse()
-    return out
+    gaps.reverse()
+    return Found(out, tuple(gaps))
 
 
 SEARCHES: dict[str, Search] = {"sipp": sipp_search, "paper": paper_search}

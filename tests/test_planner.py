@@ -10,6 +10,7 @@ import pytest
 
 from mhandling.domain import Arc, Domain, EndEffector, ObjectSpec, State, Workspace
 from mhandling.errors import PlanningError
+from mhandling.generate import line_factory
 from mhandling.graph import SearchGraph
 from mhandling.inputs import load_input
 from mhandling.plan import Status, Step
@@ -169,7 +170,7 @@ def test_sipp_is_never_later_than_the_paper_search(seed: int) -> None:
     if paper is not None:
         assert exact is not None
         arrive = lambda p: p[-1][1] + p[-1][0].duration if p else last.release  # noqa: E731
-        assert arrive(exact) <= arrive(paper) + 1e-9
+        assert arrive(exact.path) <= arrive(paper.path) + 1e-9
 
 
 @pytest.mark.parametrize("seed", range(20))
@@ -295,6 +296,19 @@ def test_shift_late_keeps_a_single_object_plan_valid() -> None:
     domain = _two_routes()
     timelines = build_timelines(domain.end_effectors, domain.travel_time)
     obj = domain.objects[0]
-    path = sipp_search(obj, SearchGraph(obj), timelines)
-    assert path is not None
-    assert shift_late(obj, path, timelines) == path  # nothing to wait for
+    found = sipp_search(obj, SearchGraph(obj), timelines)
+    assert found is not None
+    assert shift_late(found, timelines) == found.path  # nothing to wait for
+
+
+@pytest.mark.parametrize(("arms", "mobiles", "objects", "seed"), [(4, 2, 25, 4), (2, 2, 30, 8)])
+@pytest.mark.parametrize("planner", ["sipp", "paper"])
+def test_late_timing_keeps_each_hold_in_its_gap(
+    arms: int, mobiles: int, objects: int, seed: int, planner: str
+) -> None:
+    """Issue 13: on these factories a hand-over's start fell one rounding step before the
+    taker's gap, the shift found no gap for the hold and moved its release past the next
+    object's take (a capacity-1 robot holding two objects; a take before release + travel)."""
+    domain = line_factory(arms, mobiles, objects, seed)
+    for timing in ("late", "early"):
+        assert validate_plan(plan_domain(domain, planner, timing=timing), domain) == []
