@@ -34,9 +34,7 @@ from typing import Any
 
 from mhandling.domain import Arc, ObjectSpec, State
 from mhandling.graph import SearchGraph
-from mhandling.timeline import INF, Gap, Timeline
-
-EPS = 1e-9
+from mhandling.timeline import EPS, INF, Gap, Timeline
 
 #: A timed path: each arc with its start time [s].
 TimedPath = list[tuple[Arc, float]]

@@ -14,8 +14,9 @@ planners: in which *gaps* can one more object be held?
   end-effector's home.
 
 Times are in seconds. Gaps are cached; adding a hold to a movable end-effector of capacity one
-splits the one gap it falls in (a bisection, no rebuild), so that planning does not slow down
-as its timeline fills; other edits rebuild the gaps when they are next asked for.
+splits the one gap it falls in, and removing one merges the gaps on either side of it (a
+bisection each, no rebuild), so that planning does not slow down as its timeline fills; other
+edits rebuild the gaps when they are next asked for. Holds are kept in time order.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from dataclasses import dataclass
 from mhandling.domain import EndEffector
 
 INF = math.inf
+EPS = 1e-9  #: slack [s] of time comparisons in the planners (rounding, not tolerance)
 
 #: ``travel(source, target) -> seconds``; ``source`` ``None`` means "anywhere" (0 s).
 TravelFn = Callable[[str | None, str], float]
@@ -61,8 +63,12 @@ class Gap:
     hi_ws: str | None
 
 
+def _time_order(hold: Hold) -> tuple[float, float]:
+    return (hold.start, hold.end)
+
+
 class Timeline:
-    """Holds of one end-effector and the gaps they leave."""
+    """Holds of one end-effector, in time order (start, then end), and the gaps they leave."""
 
     __slots__ = (
         "_gap_his",
@@ -85,10 +91,19 @@ class Timeline:
         self._gap_his: list[float] = []
         self._memo: dict[tuple[str | None, str], float] = {}  # travel times, asked often
 
+    def copy(self) -> Timeline:
+        """A timeline of the same end-effector with the same holds; edits stay apart."""
+        twin = Timeline(self.ee, self._travel)
+        twin.holds = list(self.holds)
+        twin._memo = self._memo
+        if self._gaps is not None:
+            twin._gaps, twin._gap_his = list(self._gaps), list(self._gap_his)
+        return twin
+
     # ---------------------------------------------------------------- edits
 
     def add(self, hold: Hold) -> None:
-        self.holds.append(hold)
+        bisect.insort(self.holds, hold, key=_time_order)
         if self._gaps is not None and self.tracks_travel and not hold.initial:
             self._split_gap(hold)
         else:
@@ -115,10 +130,53 @@ class Timeline:
     def remove_object(self, name: str) -> list[Hold]:
         """Remove and return every hold of object ``name``."""
         gone = [h for h in self.holds if h.object == name]
-        if gone:
+        if gone and self._gaps is not None and self.tracks_travel:
+            for hold in gone:
+                self._merge_gaps(hold)
+        elif gone:
             self.holds = [h for h in self.holds if h.object != name]
             self._gaps = None
         return gone
+
+    def _merge_gaps(self, hold: Hold) -> None:
+        """Remove ``hold`` and join the gaps on either side of it in place (the inverse of
+        :meth:`_split_gap`). Holds that overlap it rebuild the gaps when next asked."""
+        holds = self.holds
+        p = bisect.bisect_left(holds, _time_order(hold), key=_time_order)
+        while holds[p] is not hold:
+            p += 1
+        prev = holds[p - 1] if p > 0 else None
+        nxt = holds[p + 1] if p + 1 < len(holds) else None
+        del holds[p]
+        gaps = self._gaps
+        if gaps is None:  # an earlier hold of the same object was not merged in place
+            return
+        i = bisect.bisect_left(self._gap_his, hold.start)  # the gap before it, else after it
+        before = gaps[i] if i < len(gaps) and gaps[i].hi == hold.start else None
+        k = i + (before is not None)
+        after = gaps[k] if k < len(gaps) and gaps[k].lo == hold.end else None
+        if before is not None:
+            lo, lo_ws = before.lo, before.lo_ws
+        elif prev is None and hold.start == 0.0:
+            lo, lo_ws = 0.0, self.ee.home
+        elif prev is not None and prev.end == hold.start:
+            lo, lo_ws = hold.start, prev.release_ws
+        else:
+            self._gaps = None
+            return
+        if after is not None:
+            hi, hi_ws = after.hi, after.hi_ws
+        elif nxt is None and hold.end == INF:
+            hi, hi_ws = INF, None
+        elif nxt is not None and nxt.start == hold.end:
+            hi, hi_ws = hold.end, None if nxt.initial else nxt.take_ws
+        else:
+            self._gaps = None
+            return
+        merged = [Gap(lo, hi, lo_ws, hi_ws)] if lo < hi else []
+        j = k + (after is not None)
+        gaps[i:j] = merged
+        self._gap_his[i:j] = [g.hi for g in merged]
 
     # ---------------------------------------------------------------- queries
 
@@ -161,6 +219,17 @@ class Timeline:
         """The gap containing time ``t`` (``lo <= t < hi``), if any."""
         for gap in self.gaps_from(t):
             return gap if gap.lo <= t else None
+        return None
+
+    def gap_holding(self, start: float, end: float) -> Gap | None:
+        """The gap that a hold over ``[start, end)`` [s] lies in, up to :data:`EPS` at either
+        end (a start computed as ``end - duration`` can fall a rounding step before ``lo``);
+        ``None`` when there is none."""
+        gaps = self.gaps
+        i = bisect.bisect_left(self._gap_his, start - EPS)
+        for gap in gaps[i : i + 2]:
+            if gap.lo <= start + EPS and end <= gap.hi + EPS:
+                return gap
         return None
 
     def count_at(self, t: float) -> int:
