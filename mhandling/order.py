@@ -114,8 +114,8 @@ class _Orders:
     def key(self) -> Key:
         skipped = 0
         makespan = total = 0.0
-        for _, op, _ in self.queue.stack:
-            t = op.delivered_at
+        for pushed in self.queue.stack:
+            t = pushed.plan.delivered_at
             if t is None:
                 skipped += 1
             else:
@@ -131,7 +131,8 @@ class _Orders:
     def holders(self, position: int) -> list[str]:
         """What the object planned at ``position`` could avoid: the end-effectors it passes
         through (neither its initial nor its goal holder) and its hand-overs (``"a>b"``)."""
-        obj, op, _ = self.queue.stack[position]
+        pushed = self.queue.stack[position]
+        obj, op = pushed.obj, pushed.plan
         ees = {s.target.ee for s in op.steps} - {obj.initial.ee, obj.goal.ee}
         pairs = {f"{s.source.ee}>{s.target.ee}" for s in op.steps if s.is_transition}
         return sorted(ees | pairs)

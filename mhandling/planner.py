@@ -10,17 +10,24 @@ plugged in: it sees each candidate path and names an arc it cannot realise; the 
 from that object's graph and the object is searched again (backtracking). An object with no path
 even in infinite time is skipped with its reason (Algorithm 2).
 
-Timing: a search gives each step its earliest start. With ``timing="late"`` (the default) the
-steps of each object are then shifted as late as possible without delaying its arrival, so that
-an object waits in the holder it is in before the bottleneck (typically the table it starts on)
-rather than in a robot's hand: robots are held only while they work, which leaves them free for
-the objects after it.
+Timing: a search gives each step its earliest start (``timing="early"``). With
+``timing="late"`` (the default) each object's steps are shifted as late as possible without
+delaying its arrival (:func:`shift_late`), so that an object waits in the holder it is in before
+the bottleneck (typically the table it starts on) rather than in a robot's hand. Late timing
+never delivers an object later than early timing, by construction: two passes run side by side,
+the early one and one in which each object is shifted as it is planned, so that the objects
+after it find its robots free sooner (on the bundled ``assembly_chain`` that brings the
+makespan from 79.2 s to 59.6 s). But a shifted object holds a robot later than it would early,
+and an object after it can then arrive later. The second pass is kept while none of its objects
+arrives later than in the early pass; from the first that would, the plan is the early pass
+with every object shifted late in place (:func:`shift_plan_late`, the same arrivals).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from mhandling.commands import merge_commands
@@ -28,8 +35,8 @@ from mhandling.domain import Arc, Domain, ObjectSpec, State
 from mhandling.errors import PlanningError
 from mhandling.graph import SearchGraph
 from mhandling.plan import ObjectPlan, Plan, Status, Step, holds_of
-from mhandling.search import EPS, SEARCHES, Found, TimedPath
-from mhandling.timeline import INF, Hold, Timeline, build_timelines
+from mhandling.search import SEARCHES, Found, Search, TimedPath
+from mhandling.timeline import EPS, INF, Hold, Timeline, build_timelines
 
 #: ``checker(object, steps) -> rejected arc or None``.
 Checker = Callable[[ObjectSpec, tuple[Step, ...]], Arc | tuple[State, State] | None]
@@ -63,8 +70,9 @@ def plan_domain(
         domain: The factory and its queue of objects.
         planner: ``"sipp"`` (exact earliest arrival) or ``"paper"`` (time-dependent A*).
         checker: Optional callable that rejects arcs it cannot realise (backtracking).
-        timing: ``"late"`` (shift each object's steps as late as its arrival allows) or
-            ``"early"`` (every step at its earliest start).
+        timing: ``"late"`` (steps as late as the arrivals allow, no arrival later than with
+            ``"early"``) or ``"early"`` (every step at its earliest start); see the module
+            docstring.
         max_backtracks: Arcs a checker may reject per object before the object is skipped.
         stats: Filled with planning times when given.
         progress: Called as ``progress(done, total, object_name)`` after each object.
@@ -74,15 +82,81 @@ def plan_domain(
     queue = QueuePlanner(
         domain, planner, checker=checker, timing=timing, max_backtracks=max_backtracks
     )
-    results: list[ObjectPlan] = []
     for index, obj in enumerate(domain.objects):
         t0 = time.perf_counter()
-        results.append(queue.push(obj, stats))
+        queue.push(obj, stats)
         if stats is not None:
             stats.seconds.append(time.perf_counter() - t0)
         if progress is not None:
             progress(index + 1, len(domain.objects), obj.name)
-    return queue.plan(results)
+    return queue.plan()
+
+
+@dataclass(frozen=True)
+class Pushed:
+    """One object pushed onto a queue: its plan, its timed arcs, the end-effectors it holds."""
+
+    obj: ObjectSpec
+    plan: ObjectPlan
+    path: tuple[tuple[Arc, float], ...]  #: the arcs of ``plan.steps`` with their starts [s]
+    ees: tuple[str, ...]
+
+
+class _Pass:
+    """One serial pass over the queue: the timelines and the objects pushed onto them.
+
+    With ``shift``, each object's steps are shifted late (:func:`shift_late`) as it is
+    planned, and the objects after it are planned against the shifted holds.
+    """
+
+    def __init__(
+        self,
+        domain: Domain,
+        search: Search,
+        checker: Checker | None,
+        max_backtracks: int,
+        shift: bool,
+    ) -> None:
+        self.search = search
+        self.checker = checker
+        self.max_backtracks = max_backtracks
+        self.shift = shift
+        self.timelines = build_timelines(domain.end_effectors, domain.travel_time)
+        _reserve_initial_holds(domain, self.timelines)
+        self.stack: list[Pushed] = []
+
+    def push(self, obj: ObjectSpec, graph: SearchGraph, stats: PlanStats | None) -> Pushed:
+        timelines = self.timelines
+        timelines[obj.initial.ee].remove_object(obj.name)
+        result, path = _plan_object(
+            obj,
+            graph,
+            timelines,
+            self.search,
+            self.checker,
+            self.shift,
+            self.max_backtracks,
+            stats,
+        )
+        if result.status is Status.PLANNED:
+            holds = holds_of(obj.initial.ee, obj.name, result.steps)
+        else:  # a skipped object stays where it is
+            holds = [Hold(obj.initial.ee, obj.name, 0.0, INF, None, None, initial=True)]
+        for hold in holds:
+            timelines[hold.ee].add(hold)
+        pushed = Pushed(obj, result, tuple(path), tuple(sorted({h.ee for h in holds})))
+        self.stack.append(pushed)
+        return pushed
+
+    def pop(self) -> Pushed:
+        pushed = self.stack.pop()
+        obj = pushed.obj
+        for ee in pushed.ees:
+            self.timelines[ee].remove_object(obj.name)
+        self.timelines[obj.initial.ee].add(
+            Hold(obj.initial.ee, obj.name, 0.0, INF, None, None, True)
+        )
+        return pushed
 
 
 class QueuePlanner:
@@ -91,6 +165,10 @@ class QueuePlanner:
     :meth:`push` plans one more object against the holds of those pushed before it (objects
     not pushed yet stay in their initial holders) and adds its holds; :meth:`pop` takes the
     last one back. Order search (:mod:`mhandling.order`) explores queue orders with these two.
+
+    With ``timing="late"`` two passes run side by side (see the module docstring): the early
+    one, and the late one as long as none of its objects arrives later than in the early one.
+    :attr:`stack` is the late pass's while it keeps up, the early one's after.
     """
 
     def __init__(
@@ -108,27 +186,33 @@ class QueuePlanner:
             raise PlanningError(f"unknown timing {timing!r}; choose one of {', '.join(TIMINGS)}")
         self.domain = domain
         self.planner = planner
-        self.search = SEARCHES[planner]
-        self.checker = checker
         self.timing = timing
-        self.max_backtracks = max_backtracks
-        self.timelines = build_timelines(domain.end_effectors, domain.travel_time)
-        _reserve_initial_holds(domain, self.timelines)
+        search = SEARCHES[planner]
+        self._early = _Pass(domain, search, checker, max_backtracks, shift=False)
+        self._late = (
+            _Pass(domain, search, checker, max_backtracks, shift=True) if timing == "late" else None
+        )
         # objects that share their arcs (same type) and their goal share one search graph
         self._graphs: dict[tuple[int, State], tuple[tuple[Arc, ...], SearchGraph]] = {}
-        #: the pushed objects, in order, with their plans and the end-effectors they hold
-        self.stack: list[tuple[ObjectSpec, ObjectPlan, tuple[str, ...]]] = []
+
+    def _late_pass(self) -> _Pass | None:
+        """The late pass while it keeps up: it has every pushed object, none later than early."""
+        late = self._late
+        return late if late is not None and len(late.stack) == len(self._early.stack) else None
+
+    @property
+    def stack(self) -> list[Pushed]:
+        """The pushed objects, in order, with their arrivals as the plan will have them."""
+        return (self._late_pass() or self._early).stack
 
     @property
     def makespan(self) -> float:
         """Last delivery [s] of the objects pushed so far."""
-        times = [p.delivered_at for _, p, _ in self.stack if p.delivered_at is not None]
+        times = [p.plan.delivered_at for p in self.stack if p.plan.delivered_at is not None]
         return max(times, default=0.0)
 
     def push(self, obj: ObjectSpec, stats: PlanStats | None = None) -> ObjectPlan:
         """Plan ``obj`` after the objects pushed so far and add its holds."""
-        timelines = self.timelines
-        timelines[obj.initial.ee].remove_object(obj.name)
         key = (id(obj.arcs), obj.goal)
         cached = self._graphs.get(key)
         if cached is None or cached[0] is not obj.arcs or cached[1].removed:
@@ -136,50 +220,41 @@ class QueuePlanner:
             self._graphs[key] = (obj.arcs, graph)
         else:
             graph = cached[1]
-        result = _plan_object(
-            obj,
-            graph,
-            timelines,
-            self.search,
-            self.checker,
-            self.timing,
-            self.max_backtracks,
-            stats,
-        )
+        late = self._late_pass()
+        early = self._early.push(obj, graph, stats)
+        # the same graph: the arcs the checker rejected in the early pass stay removed
+        if late is not None and _arrives_later(late.push(obj, graph, stats).plan, early.plan):
+            late.pop()  # the late pass falls behind for good (until this object is popped)
         if graph.removed:
             self._graphs.pop(key, None)  # a pruned graph belongs to this object alone
             if stats is not None:
                 stats.removed_arcs[obj.name] = list(graph.removed)
-        if result.status is Status.PLANNED:
-            holds = holds_of(obj.initial.ee, obj.name, result.steps)
-        else:  # a skipped object stays where it is
-            holds = [Hold(obj.initial.ee, obj.name, 0.0, INF, None, None, initial=True)]
-        for hold in holds:
-            timelines[hold.ee].add(hold)
-        self.stack.append((obj, result, tuple(sorted({h.ee for h in holds}))))
-        return result
+        return self.stack[-1].plan
 
     def pop(self) -> ObjectPlan:
         """Take the last pushed object back: it returns to its initial holder, unplanned."""
-        obj, result, ees = self.stack.pop()
-        for ee in ees:
-            self.timelines[ee].remove_object(obj.name)
-        self.timelines[obj.initial.ee].add(
-            Hold(obj.initial.ee, obj.name, 0.0, INF, None, None, True)
-        )
-        return result
+        late = self._late_pass()
+        popped = late.pop() if late is not None else None
+        early = self._early.pop()
+        return (popped or early).plan
 
-    def plan(self, results: list[ObjectPlan] | None = None) -> Plan:
+    def plan(self) -> Plan:
         """The plan of the pushed objects, in the domain's queue order, with its commands."""
-        done = (
-            {p.name: p for _, p, _ in self.stack}
-            if results is None
-            else {p.name: p for p in results}
-        )
+        if self._late is None or self._late_pass() is not None:
+            done = {p.obj.name: p.plan for p in self.stack}
+        else:
+            done = {p.name: p for p in shift_plan_late(self._early.stack, self._early.timelines)}
         objects = tuple(done[o.name] for o in self.domain.objects if o.name in done)
         return Plan(
             self.domain.scenario, self.planner, objects, merge_commands(self.domain, objects)
         )
+
+
+def _arrives_later(late: ObjectPlan, early: ObjectPlan) -> bool:
+    """Whether ``late`` delivers its object later than ``early`` (or not at all)."""
+    if early.delivered_at is None:
+        return False
+    return late.delivered_at is None or late.delivered_at > early.delivered_at + EPS
 
 
 def _reserve_initial_holds(domain: Domain, timelines: Mapping[str, Timeline]) -> None:
@@ -200,12 +275,14 @@ def _plan_object(
     obj: ObjectSpec,
     graph: SearchGraph,
     timelines: Mapping[str, Timeline],
-    search: Callable[..., Found | None],
+    search: Search,
     checker: Checker | None,
-    timing: str,
+    shift: bool,
     max_backtracks: int,
     stats: PlanStats | None,
-) -> ObjectPlan:
+) -> tuple[ObjectPlan, TimedPath]:
+    """The object's plan and its timed arcs (none when skipped), steps shifted late with
+    ``shift``."""
     if not graph.has_static_path(obj.initial):
         why = "the goal cannot be reached from the initial state in the object's graph"
         if graph.removed:
@@ -214,22 +291,21 @@ def _plan_object(
                 + ", ".join(str(a) for a in graph.removed)
                 + ")"
             )
-        return ObjectPlan(obj.name, Status.SKIPPED, (), why)
+        return ObjectPlan(obj.name, Status.SKIPPED, (), why), []
     for _ in range(max_backtracks + 1):
         if stats is not None:
             stats.searches += 1
         found = search(obj, graph, timelines)
         if found is None:
             if not graph.has_static_path(obj.initial):
-                return _plan_object(obj, graph, timelines, search, None, timing, 0, None)
-            return ObjectPlan(obj.name, Status.SKIPPED, (), _blocked_reason(obj, graph, timelines))
-        path = shift_late(found, timelines) if timing == "late" else found.path
+                return _plan_object(obj, graph, timelines, search, None, shift, 0, None)
+            why = _blocked_reason(obj, graph, timelines)
+            return ObjectPlan(obj.name, Status.SKIPPED, (), why), []
+        path = shift_late(found, timelines) if shift else found.path
         steps = tuple(Step.of(arc, tau) for arc, tau in path)
-        if checker is None:
-            return ObjectPlan(obj.name, Status.PLANNED, steps)
-        rejected = checker(obj, steps)
+        rejected = None if checker is None else checker(obj, steps)
         if rejected is None:
-            return ObjectPlan(obj.name, Status.PLANNED, steps)
+            return ObjectPlan(obj.name, Status.PLANNED, steps), path
         key = rejected.key if isinstance(rejected, Arc) else rejected
         arc = next((a for a in graph.succ.get(key[0], ()) if a.key == key), None)
         if arc is None:
@@ -237,9 +313,8 @@ def _plan_object(
                 f"checker rejected {key[0]} -> {key[1]}, which is not an arc of {obj.name}"
             )
         graph.remove(arc)
-    return ObjectPlan(
-        obj.name, Status.SKIPPED, (), f"more than {max_backtracks} arcs rejected by the checker"
-    )
+    why = f"more than {max_backtracks} arcs rejected by the checker"
+    return ObjectPlan(obj.name, Status.SKIPPED, (), why), []
 
 
 def _blocked_reason(obj: ObjectSpec, graph: SearchGraph, timelines: Mapping[str, Timeline]) -> str:
@@ -264,9 +339,10 @@ def shift_late(found: Found, timelines: Mapping[str, Timeline]) -> TimedPath:
     starts, and a grasp transition, which ends the giver's hold, no later than the giver must
     be free again: the end of the gap the search placed that hold in (less the giver's travel
     to where it is next needed) and, for a movable end-effector of capacity one, its travel to
-    the object's own next take of it. The gap is the search's own (:attr:`Found.gaps`), never
-    found again from a time: the planner once looked it up with ``gap_at(start of the hold)``,
-    and a start one rounding step before its gap's ``lo`` (the search's start recovered as
+    the object's own next take of it. The gaps come with the path (:attr:`Found.gaps`: the
+    search's own, or those :func:`shift_plan_late` finds around each hold), and every hold has
+    one: the planner once looked them up here with ``gap_at(start of the hold)``, and a start
+    one rounding step before its gap's ``lo`` (the search's start recovered as
     ``arrival - duration``) found none, so the shift went unbounded past the next object's take
     of the same robot (two objects on one capacity-1 end-effector, or a take before its
     release plus travel). Arrivals stay as found: the last step does not move.
@@ -294,4 +370,48 @@ def shift_late(found: Found, timelines: Mapping[str, Timeline]) -> TimedPath:
         if arc.source.ee != arc.target.ee:
             next_take[arc.target.ee] = (new_tau, arc.source.workspace)
         latest_end = new_tau
+    return out
+
+
+def shift_plan_late(stack: Sequence[Pushed], timelines: Mapping[str, Timeline]) -> list[ObjectPlan]:
+    """The objects of a finished early pass with their steps shifted late in place.
+
+    ``timelines`` hold the holds of every object of ``stack`` (and the initial holds of the
+    objects not pushed); they are not changed. Objects are shifted in queue order, each against
+    the holds of all the others as they then are: the gap of each of its holds is the one that
+    the *other* objects' holds leave around it (:meth:`Timeline.gap_holding`). Every arrival
+    stays the early one.
+
+    Raises:
+        PlanningError: When a hold of the early plan lies in no gap of the others' holds (the
+            early plan breaks rule V2 or V3: a bug, never skipped).
+    """
+    tls = {name: tl.copy() for name, tl in timelines.items()}
+    out = []
+    for pushed in stack:
+        obj, op = pushed.obj, pushed.plan
+        if op.status is not Status.PLANNED or not pushed.path:
+            out.append(op)
+            continue
+        for ee in pushed.ees:
+            tls[ee].remove_object(obj.name)
+        holds = holds_of(obj.initial.ee, obj.name, op.steps)
+        hold_gaps = []
+        for h in holds:
+            gap = tls[h.ee].gap_holding(h.start, h.end)
+            if gap is None:
+                raise PlanningError(
+                    f"{obj.name}: its hold of {h.ee} over [{h.start}, {h.end}) s lies in no gap "
+                    "of the other objects' holds"
+                )
+            hold_gaps.append(gap)
+        gaps, j = [], 0
+        for arc, _ in pushed.path:  # per arc, the gap of the hold it starts in
+            gaps.append(hold_gaps[j])
+            j += arc.source.ee != arc.target.ee
+        path = shift_late(Found(list(pushed.path), tuple(gaps)), tls)
+        steps = tuple(Step.of(arc, tau) for arc, tau in path)
+        for h in holds_of(obj.initial.ee, obj.name, steps):
+            tls[h.ee].add(h)
+        out.append(dataclasses.replace(op, steps=steps))
     return out

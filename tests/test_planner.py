@@ -178,14 +178,38 @@ def test_late_timing_keeps_every_arrival(seed: int) -> None:
     domain = random_domain(seed, n_objects=5)
     early = plan_domain(domain, timing="early")
     late = plan_domain(domain, timing="late")
-    # the first object sees the same timelines in both: same arrival, steps no earlier
+    for e, lt in zip(early.objects, late.objects, strict=True):
+        assert e.status == lt.status
+        if e.status is Status.PLANNED:
+            assert lt.delivered_at == pytest.approx(e.delivered_at)
+    # the first object sees the same timelines in both: its steps only move later
     first_e, first_l = early.objects[0], late.objects[0]
-    assert first_e.status == first_l.status
-    if first_e.status is Status.PLANNED:
-        assert first_l.delivered_at == pytest.approx(first_e.delivered_at)
-        assert all(
-            b.start >= a.start - 1e-9 for a, b in zip(first_e.steps, first_l.steps, strict=True)
-        )
+    assert all(b.start >= a.start - 1e-9 for a, b in zip(first_e.steps, first_l.steps, strict=True))
+
+
+def test_late_timing_falls_back_to_the_early_plan_shifted_in_place() -> None:
+    """Shifted as they were planned, object5 onwards of this factory would arrive 0.39 s later
+    than early (a shifted object holds an arm later): the plan is the early one, each object
+    shifted late among all the others, with the early arrivals."""
+    domain = line_factory(2, 1, 8, seed=16)
+    early = plan_domain(domain, timing="early")
+    late = plan_domain(domain, timing="late")
+    assert validate_plan(late, domain) == []
+    assert [o.delivered_at for o in late.objects] == [o.delivered_at for o in early.objects]
+    assert late.objects != early.objects  # something waits on a table instead of in a hand
+
+
+def test_late_timing_keeps_the_late_pass_when_no_object_arrives_later() -> None:
+    """In the assembly chain, objects shifted as they are planned leave the arms free sooner:
+    59.6 s instead of 79.2 s, every object no later than early."""
+    domain = load_input("assembly_chain").domain
+    early = plan_domain(domain, timing="early")
+    late = plan_domain(domain, timing="late")
+    assert early.makespan == pytest.approx(79.211, abs=1e-3)
+    assert late.makespan == pytest.approx(59.611, abs=1e-3)
+    for e, lt in zip(early.objects, late.objects, strict=True):
+        assert lt.delivered_at is not None and e.delivered_at is not None
+        assert lt.delivered_at <= e.delivered_at + 1e-9
 
 
 # ----------------------------------------------------------------- backtracking and skipping
@@ -227,7 +251,9 @@ def test_backtracking_removes_the_rejected_arc_and_goes_around_it() -> None:
     assert part.status is Status.PLANNED
     assert "fast" not in {s.target.ee for s in part.steps}
     assert "slow" in {s.target.ee for s in part.steps}
-    assert len(seen) == 2
+    # the path through the fast arm, then the one around it (the late pass, which runs beside
+    # the early one, searches the graph the early pass pruned and shows the checker that path)
+    assert len({tuple(s.key for s in steps) for steps in seen}) == 2
     assert validate_plan(plan, domain) == []
     assert plan.makespan == pytest.approx(5.0)
 
