@@ -3,8 +3,10 @@
 :func:`bench_plan` plans factories of growing size with each planner and reports, per run, the
 wall time of planning per object (mean, over the first and over the last tenth of the queue),
 the total time, the makespan, the skipped objects and whether :func:`validate_plan` accepts the
-plan. :func:`fit_growth` measures how the time of object ``k`` grows with ``k``, the number of
-objects already planned: the cost of an object depends on the holds the ones before it left.
+plan (every plan is validated; :func:`invalid_rows` names those it rejects, and ``mhandling
+bench plan`` then exits 1). :func:`fit_growth` measures how the time of object ``k`` grows with
+``k``, the number of objects already planned: the cost of an object depends on the holds the
+ones before it left.
 Times are wall-clock on one core (the planner is single-threaded), in milliseconds per object
 and seconds in total, with the processor time of the whole plan beside the total (what the wall
 time would be on an idle machine); the makespan is the plan's, in seconds.
@@ -27,7 +29,7 @@ from rich.table import Table
 
 from mhandling.generate import line_factory
 from mhandling.planner import PlanStats, plan_domain
-from mhandling.validate import validate_plan
+from mhandling.validate import validate_plan, violations
 
 #: (arms, mobile robots, conveyors, objects): factories of growing size ...
 Size = tuple[int, int, int, int]
@@ -79,10 +81,20 @@ class BenchRow:
     seconds: tuple[float, ...] = field(default=(), repr=False)  #: per object [s], queue order
     conveyors: int = 0
     cpu_s: float = math.nan  #: processor time of the whole plan [s] (wall time on a busy machine)
+    seed: int = 0
+    violations: tuple[str, ...] = ()  #: what validate_plan found, as ``RULE: MESSAGE``
 
     @property
     def growth(self) -> Growth:
         return fit_growth(self.seconds)
+
+    @property
+    def label(self) -> str:
+        """The run in words: planner, factory and seed."""
+        return (
+            f"{self.planner} on {self.arms} arms, {self.mobiles} mobiles, {self.conveyors} "
+            f"conveyors, {self.objects} objects, seed {self.seed}"
+        )
 
 
 def _tenths(seconds: Sequence[float]) -> tuple[float, float]:
@@ -114,9 +126,10 @@ def run_one(
     stats = PlanStats()
     c0 = time.process_time()
     t0 = time.perf_counter()
-    plan = plan_domain(domain, planner, stats=stats)
+    plan = plan_domain(domain, planner, stats=stats, check=False)  # validated below, not raised
     total = time.perf_counter() - t0
     cpu = time.process_time() - c0
+    broken = tuple(str(v) for v in violations(plan, domain))
     seconds = tuple(stats.seconds)
     first, last = _tenths(seconds)
     mean = 1e3 * sum(seconds) / len(seconds) if seconds else math.nan
@@ -132,11 +145,23 @@ def run_one(
         total,
         plan.makespan,
         len(plan.skipped),
-        not validate_plan(plan, domain),
+        not broken,
         seconds,
         n_conveyors,
         cpu,
+        seed,
+        broken,
     )
+
+
+def invalid_rows(rows: Iterable[BenchRow]) -> list[str]:
+    """One line per run whose plan the validator rejects: the run and its first violation."""
+    return [
+        f"invalid plan: {r.label}: {r.violations[0]}"
+        + (f" (and {len(r.violations) - 1} more)" if len(r.violations) > 1 else "")
+        for r in rows
+        if not r.valid
+    ]
 
 
 def bench_plan(

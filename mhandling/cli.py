@@ -22,7 +22,7 @@ import typer.rich_utils
 from rich.console import Console
 from rich.table import Table
 
-from mhandling.errors import MhandlingError, PlanningError
+from mhandling.errors import InvalidPlanError, MhandlingError, PlanningError
 
 if TYPE_CHECKING:
     from mhandling.scenario import Scenario
@@ -568,13 +568,16 @@ def bench_plan_cmd(
     quick: Annotated[bool, typer.Option(help="Small sizes only (for a smoke run).")] = False,
 ) -> None:
     """Plan generated line factories of growing size, up to 20 arms, 8 mobile robots, 3
-    conveyors and 500 objects; print time per object and makespan."""
-    from mhandling.bench import QUICK_SIZES, bench_plan
+    conveyors and 500 objects; print time per object and makespan. Every plan is validated:
+    exit 1, one line per invalid plan on stderr, when one breaks a rule."""
+    from mhandling.bench import DEFAULT_SIZES, QUICK_SIZES, bench_plan, invalid_rows
 
-    if quick:
-        bench_plan(sizes=QUICK_SIZES, seed=seed, console=console)
-    else:
-        bench_plan(seed=seed, console=console)
+    rows = bench_plan(sizes=QUICK_SIZES if quick else DEFAULT_SIZES, seed=seed, console=console)
+    invalid = invalid_rows(rows)
+    for line in invalid:
+        err.print(line, highlight=False, markup=False, soft_wrap=True)
+    if invalid:
+        raise typer.Exit(1)
 
 
 @bench_app.command("env")
@@ -868,10 +871,14 @@ def _write(path: Path, writer: object) -> None:
 
 
 def main() -> None:
-    """Entry point: typed errors become one line on stderr and exit status 2; usage errors
-    are reported by the command-line parser, also with status 2."""
+    """Entry point: typed errors become one line on stderr and exit status 2 (1 for a plan
+    that a planner's self-check rejects); usage errors are reported by the command-line
+    parser, also with status 2."""
     try:
         app()
+    except InvalidPlanError as exc:  # a planner's own bug, not bad input: like validate's exit 1
+        err.print(f"error: {exc}", highlight=False, markup=False, soft_wrap=True)
+        sys.exit(1)
     except MhandlingError as exc:
         err.print(f"error: {exc}", highlight=False, markup=False, soft_wrap=True)
         sys.exit(2)

@@ -48,6 +48,7 @@ from mhandling.domain import Arc, Domain, ObjectSpec, State
 from mhandling.graph import object_graph
 from mhandling.order import check_limits, plan_ordered
 from mhandling.plan import ObjectPlan, Plan, Status, Step
+from mhandling.validate import check_plan, checking
 
 SCALE = 1000  #: model time units per second (milliseconds)
 BEST_MAX_INCUMBENT = 7  #: most objects for which the incumbent comes from every queue order
@@ -97,6 +98,7 @@ def plan_cpsat(
     workers: int = 2,
     incumbent: Plan | None = None,
     info: CpsatInfo | None = None,
+    check: bool | None = None,
 ) -> Plan:
     """Plan ``domain`` with the CP-SAT model (see the module docstring).
 
@@ -107,8 +109,13 @@ def plan_cpsat(
         incumbent: A valid plan to start from and to return if CP-SAT does not beat it
             (default: :func:`default_incumbent`).
         info: Filled with the solver's status, bound and times when given.
+        check: Whether to validate the plan before returning it (default: the environment
+            variable ``MHANDLING_CHECK_PLANS``, :func:`mhandling.validate.checking`).
 
     The plan's ``extra`` holds ``cpsat_status``, ``optimal`` and ``cpsat_bound`` [s].
+
+    Raises:
+        InvalidPlanError: When checking, for an invalid plan (a bug of the model).
     """
     check_limits(time_limit, workers)
     info = info if info is not None else CpsatInfo()
@@ -144,7 +151,7 @@ def plan_cpsat(
             "cpsat_bound": round(info.bound, 6),
         }
     )
-    return plan
+    return check_plan(plan, domain) if checking(check) else plan
 
 
 def default_incumbent(domain: Domain, time_limit: float) -> Plan:

@@ -6,6 +6,7 @@ status 2; library users catch the typed classes below.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 
@@ -60,3 +61,31 @@ def read_text(path: str | Path, error: type[InputError]) -> str:
 
 class PlanningError(MhandlingError):
     """The planner was asked for something it cannot do (not: an object that is skipped)."""
+
+
+class InvalidPlanError(PlanningError):
+    """A planner made a plan that :mod:`mhandling.validate` rejects: a bug of the planner,
+    found by its self-check (``MHANDLING_CHECK_PLANS=1``, or ``check=True``).
+
+    Attributes:
+        planner: The planner that made it.
+        scenario: The domain's scenario name.
+        rules: The rules broken (``V0`` to ``V3``), sorted, each once.
+        problems: Every violation, as ``RULE: MESSAGE``, in the validator's order.
+    """
+
+    SHOWN = 3  #: violations quoted in the message
+
+    def __init__(
+        self, planner: str, scenario: str, rules: Sequence[str], messages: Sequence[str]
+    ) -> None:
+        self.planner = planner
+        self.scenario = scenario
+        self.rules = tuple(sorted(set(rules)))
+        self.problems = tuple(f"{r}: {m}" for r, m in zip(rules, messages, strict=True))
+        more = len(self.problems) - self.SHOWN
+        shown = "; ".join(self.problems[: self.SHOWN]) + (f"; and {more} more" if more > 0 else "")
+        super().__init__(
+            f"planner {planner} made an invalid plan of {scenario} (rule "
+            f"{', '.join(self.rules)}): {shown}"
+        )

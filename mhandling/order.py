@@ -70,9 +70,16 @@ Gene = tuple[int, float, tuple[str, ...]]
 class _Orders:
     """Plans orders of genes, replanning only past their common prefix."""
 
-    def __init__(self, domain: Domain, planner: str, timing: str, checker: Checker | None) -> None:
+    def __init__(
+        self,
+        domain: Domain,
+        planner: str,
+        timing: str,
+        checker: Checker | None,
+        check: bool | None = None,
+    ) -> None:
         self.domain = domain
-        self.queue = QueuePlanner(domain, planner, timing=timing, checker=checker)
+        self.queue = QueuePlanner(domain, planner, timing=timing, checker=checker, check=check)
         self.pushed: list[Gene] = []
         self.evaluated = 0
         self._variants: dict[Gene, ObjectSpec] = {}
@@ -181,6 +188,7 @@ def plan_ordered(
     seed: int = 0,
     workers: int = 1,
     backend: str = "processes",
+    check: bool | None = None,
 ) -> Plan:
     """Plan ``domain`` with ``planner`` in the queue order chosen by ``order``.
 
@@ -194,16 +202,18 @@ def plan_ordered(
         seed: Seed of the random moves of ``search``.
         workers: Independent searches run in parallel (``search`` only).
         backend: ``processes`` or ``ray`` for ``workers > 1``.
+        check: As for :func:`mhandling.planner.plan_domain`.
 
     The plan's ``extra`` holds ``order`` (the option) and ``queue`` (the planning order).
 
     Raises:
         PlanningError: For an unknown option, ``best`` on more than :data:`BEST_MAX` objects,
             or ``backend="ray"`` without Ray installed.
+        InvalidPlanError: When checking, for an invalid plan (a bug of the planner).
     """
     options = SearchOptions(timing, checker, time_limit, seed, workers, backend)
     result = order_search(domain, planner, order, options)
-    orders = _Orders(domain, planner, timing, checker)
+    orders = _Orders(domain, planner, timing, checker, check)
     orders.set_prefix(result.genes)
     plan = orders.queue.plan()
     plan.extra.update({"order": order, "queue": list(result.order)})

@@ -37,6 +37,7 @@ from mhandling.graph import SearchGraph
 from mhandling.plan import ObjectPlan, Plan, Status, Step, holds_of
 from mhandling.search import SEARCHES, Found, Search, TimedPath
 from mhandling.timeline import EPS, INF, Hold, Timeline, build_timelines
+from mhandling.validate import check_plan, checking
 
 #: ``checker(object, steps) -> rejected arc or None``.
 Checker = Callable[[ObjectSpec, tuple[Step, ...]], Arc | tuple[State, State] | None]
@@ -63,6 +64,7 @@ def plan_domain(
     max_backtracks: int = 1000,
     stats: PlanStats | None = None,
     progress: Callable[[int, int, str], None] | None = None,
+    check: bool | None = None,
 ) -> Plan:
     """Plan the whole queue of ``domain`` and merge the result into commands.
 
@@ -76,11 +78,22 @@ def plan_domain(
         max_backtracks: Arcs a checker may reject per object before the object is skipped.
         stats: Filled with planning times when given.
         progress: Called as ``progress(done, total, object_name)`` after each object.
+        check: Whether to validate the plan before returning it (default: the environment
+            variable ``MHANDLING_CHECK_PLANS``, :func:`mhandling.validate.checking`).
+
+    Raises:
+        InvalidPlanError: When checking, for a plan that breaks a rule of
+            :mod:`mhandling.validate` (a bug of the planner).
 
     Other queue orders than FIFO: :func:`mhandling.order.plan_ordered`.
     """
     queue = QueuePlanner(
-        domain, planner, checker=checker, timing=timing, max_backtracks=max_backtracks
+        domain,
+        planner,
+        checker=checker,
+        timing=timing,
+        max_backtracks=max_backtracks,
+        check=check,
     )
     for index, obj in enumerate(domain.objects):
         t0 = time.perf_counter()
@@ -168,7 +181,8 @@ class QueuePlanner:
 
     With ``timing="late"`` two passes run side by side (see the module docstring): the early
     one, and the late one as long as none of its objects arrives later than in the early one.
-    :attr:`stack` is the late pass's while it keeps up, the early one's after.
+    :attr:`stack` is the late pass's while it keeps up, the early one's after. With ``check``
+    (default: :func:`mhandling.validate.checking`), :meth:`plan` validates its plan.
     """
 
     def __init__(
@@ -179,6 +193,7 @@ class QueuePlanner:
         checker: Checker | None = None,
         timing: str = "late",
         max_backtracks: int = 1000,
+        check: bool | None = None,
     ) -> None:
         if planner not in SEARCHES:
             raise PlanningError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
@@ -187,6 +202,7 @@ class QueuePlanner:
         self.domain = domain
         self.planner = planner
         self.timing = timing
+        self.check = checking(check)
         search = SEARCHES[planner]
         self._early = _Pass(domain, search, checker, max_backtracks, shift=False)
         self._late = (
@@ -239,15 +255,25 @@ class QueuePlanner:
         return (popped or early).plan
 
     def plan(self) -> Plan:
-        """The plan of the pushed objects, in the domain's queue order, with its commands."""
+        """The plan of the pushed objects, in the domain's queue order, with its commands.
+
+        Raises:
+            InvalidPlanError: With :attr:`check`, when the plan breaks a rule (checked against
+                the domain's pushed objects).
+        """
         if self._late is None or self._late_pass() is not None:
             done = {p.obj.name: p.plan for p in self.stack}
         else:
             done = {p.name: p for p in shift_plan_late(self._early.stack, self._early.timelines)}
-        objects = tuple(done[o.name] for o in self.domain.objects if o.name in done)
-        return Plan(
+        queue = tuple(o for o in self.domain.objects if o.name in done)
+        objects = tuple(done[o.name] for o in queue)
+        plan = Plan(
             self.domain.scenario, self.planner, objects, merge_commands(self.domain, objects)
         )
+        if self.check:
+            whole = len(queue) == len(self.domain.objects)
+            check_plan(plan, self.domain if whole else self.domain.with_objects(queue))
+        return plan
 
 
 def _arrives_later(late: ObjectPlan, early: ObjectPlan) -> bool:

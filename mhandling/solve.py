@@ -31,6 +31,7 @@ def solve(
     checker: Checker | None = None,
     seed: int = 0,
     backend: str = "processes",
+    check: bool | None = None,
 ) -> Plan:
     """Plan ``domain``; see the module docstring.
 
@@ -44,9 +45,12 @@ def solve(
         checker: Arc checker (``sipp`` and ``paper``).
         seed: Seed of order search.
         backend: ``processes`` or ``ray``, for order search over several workers.
+        check: Whether the planner validates its plan before returning it (default: the
+            environment variable ``MHANDLING_CHECK_PLANS``, :func:`mhandling.validate.checking`).
 
     Raises:
         PlanningError: For an unknown or unsupported combination of options.
+        InvalidPlanError: When checking, for an invalid plan (a bug of the planner).
     """
     if planner not in ALL_PLANNERS:
         raise PlanningError(f"unknown planner {planner!r}; choose one of {', '.join(ALL_PLANNERS)}")
@@ -65,6 +69,7 @@ def solve(
             domain,
             time_limit=30.0 if time_limit is None else time_limit,
             workers=2 if workers is None else workers,
+            check=check,
         )
     else:
         plan = plan_ordered(
@@ -77,6 +82,7 @@ def solve(
             seed=seed,
             workers=1 if workers is None else workers,
             backend=backend,
+            check=check,
         )
     annotate_bound(domain, plan)
     return plan

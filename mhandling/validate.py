@@ -16,17 +16,41 @@
   from time 0 (its initial state) is exempt: the end-effector starts where that object is.
 
 Times are compared with a tolerance of 1 µs (plans are written to the microsecond).
+
+The planners check their own plans with :func:`check_plan` before returning them when
+:data:`CHECK_ENV` is set (``MHANDLING_CHECK_PLANS=1``; the tests set it) or when asked to with
+``check=True``: an invalid plan is then an :class:`~mhandling.errors.InvalidPlanError` naming
+the rules it breaks, never a result.
 """
 
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass
 
 from mhandling.domain import Domain
+from mhandling.errors import InvalidPlanError
 from mhandling.plan import Plan, Status, Step, holds_of
 from mhandling.timeline import INF, Hold
 
 TOL = 1e-6
+#: The environment variable that makes the planners check their own plans (any value but
+#: empty, ``0``, ``false`` or ``no``).
+CHECK_ENV = "MHANDLING_CHECK_PLANS"
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One broken rule of a plan: ``V0`` to ``V3``, or ``makespan`` (a declared makespan that
+    is not the last delivery), and what breaks it."""
+
+    rule: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.rule}: {self.message}"
 
 
 def fmt(t: float) -> str:
@@ -39,8 +63,12 @@ def fmt(t: float) -> str:
 
 def validate_plan(plan: Plan, domain: Domain) -> list[str]:
     """Every violation of rules V0 to V3, one message each; an empty list for a valid plan."""
-    errors: list[str] = []
-    errors += _check_objects(plan, domain)
+    return [v.message for v in violations(plan, domain)]
+
+
+def violations(plan: Plan, domain: Domain) -> list[Violation]:
+    """Every violation of rules V0 to V3, with the rule it breaks."""
+    out = _tagged("V0", _check_objects(plan, domain))
     holds: list[Hold] = []
     for op in plan.objects:
         if op.status is not Status.PLANNED:
@@ -50,20 +78,48 @@ def validate_plan(plan: Plan, domain: Domain) -> list[str]:
         except KeyError:
             continue
         problems = _check_path(op.name, op.steps, domain)
-        errors += problems
+        out += _tagged("V1", problems)
         if not problems:
             holds += holds_of(obj.initial.ee, op.name, op.steps)
     if plan.declared_makespan is not None and abs(plan.declared_makespan - plan.makespan) > 1e-3:
-        errors.append(
-            f"plan: makespan {fmt(plan.declared_makespan)} is not the last delivery at "
-            f"{fmt(plan.makespan)}"
+        out.append(
+            Violation(
+                "makespan",
+                f"plan: makespan {fmt(plan.declared_makespan)} is not the last delivery at "
+                f"{fmt(plan.makespan)}",
+            )
         )
     for ee in domain.end_effectors:
         mine = sorted((h for h in holds if h.ee == ee.name), key=lambda h: (h.start, h.end))
-        errors += _check_capacity(ee.name, ee.capacity, mine)
+        out += _tagged("V2", _check_capacity(ee.name, ee.capacity, mine))
         if ee.movable and ee.capacity == 1:
-            errors += _check_travel(domain, ee.name, ee.home, mine)
-    return errors
+            out += _tagged("V3", _check_travel(domain, ee.name, ee.home, mine))
+    return out
+
+
+def _tagged(rule: str, messages: Iterable[str]) -> list[Violation]:
+    return [Violation(rule, m) for m in messages]
+
+
+def checking(check: bool | None = None) -> bool:
+    """Whether a planner checks its own plan: ``check`` when given, else :data:`CHECK_ENV`."""
+    if check is not None:
+        return check
+    return os.environ.get(CHECK_ENV, "").strip().lower() not in ("", "0", "false", "no")
+
+
+def check_plan(plan: Plan, domain: Domain) -> Plan:
+    """``plan`` when it is valid for ``domain``.
+
+    Raises:
+        InvalidPlanError: Naming the planner, the rules broken and the first violations.
+    """
+    found = violations(plan, domain)
+    if found:
+        raise InvalidPlanError(
+            plan.planner, domain.scenario, [v.rule for v in found], [v.message for v in found]
+        )
+    return plan
 
 
 def _check_objects(plan: Plan, domain: Domain) -> list[str]:

@@ -7,6 +7,10 @@ import os
 # MuJoCo picks its OpenGL backend when it is first imported, and test modules are imported
 # at collection: choose headless EGL before any of them can import mujoco.
 os.environ.setdefault("MUJOCO_GL", "egl")
+# Every planner checks its own plan with the validator before returning it, in this process and
+# in the command lines the tests start (mhandling.validate.CHECK_ENV): an invalid plan fails
+# the test that made it, naming the rule.
+os.environ["MHANDLING_CHECK_PLANS"] = "1"
 
 import random
 from pathlib import Path
