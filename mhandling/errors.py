@@ -10,6 +10,7 @@ quotes is cut to a short excerpt (:func:`excerpt`).
 from __future__ import annotations
 
 import reprlib
+from collections.abc import Sequence
 from typing import Any
 
 #: the longest excerpt of a value that a message quotes [characters]
@@ -112,3 +113,31 @@ class OutputError(InputError):
 
 class PlanningError(MhandlingError):
     """The planner was asked for something it cannot do (not: an object that is skipped)."""
+
+
+class InvalidPlanError(PlanningError):
+    """A planner made a plan that :mod:`mhandling.validate` rejects: a bug of the planner,
+    found by its self-check (``MHANDLING_CHECK_PLANS=1``, or ``check=True``).
+
+    Attributes:
+        planner: The planner that made it.
+        scenario: The domain's scenario name.
+        rules: The rules broken (``V0`` to ``V3``), sorted, each once.
+        problems: Every violation, as ``RULE: MESSAGE``, in the validator's order.
+    """
+
+    SHOWN = 3  #: violations quoted in the message
+
+    def __init__(
+        self, planner: str, scenario: str, rules: Sequence[str], messages: Sequence[str]
+    ) -> None:
+        self.planner = planner
+        self.scenario = scenario
+        self.rules = tuple(sorted(set(rules)))
+        self.problems = tuple(f"{r}: {m}" for r, m in zip(rules, messages, strict=True))
+        more = len(self.problems) - self.SHOWN
+        shown = "; ".join(self.problems[: self.SHOWN]) + (f"; and {more} more" if more > 0 else "")
+        super().__init__(
+            f"planner {planner} made an invalid plan of {scenario} (rule "
+            f"{', '.join(self.rules)}): {shown}"
+        )

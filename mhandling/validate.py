@@ -26,19 +26,28 @@ Times are compared with a tolerance of 1 µs (plans are written to the microseco
 :func:`checked_json` is how a plan is written: as strict JSON, and only when the plan read back
 from that JSON keeps the rules (a plan whose times are too large for the microsecond, or hold a
 non-finite number, is refused with :class:`~mhandling.errors.OutputError`).
+
+The planners check their own plans with :func:`check_plan` before returning them when
+:data:`CHECK_ENV` is set (``MHANDLING_CHECK_PLANS=1``; the tests set it) or when asked to with
+``check=True``: an invalid plan is then an :class:`~mhandling.errors.InvalidPlanError` naming
+the rules it breaks, never a result. That self-check leaves out whether a skip was
+necessary (V0's path rule), which needs the queue and the arcs a kinematic check rejected:
+:func:`checked_json` checks it where a plan is written.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import re
 from collections import Counter
 from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass
 
 from mhandling import jsonout
 from mhandling.domain import Domain, ObjectSpec, State
-from mhandling.errors import InputError, OutputError
+from mhandling.errors import InputError, InvalidPlanError, OutputError
 from mhandling.plan import ObjectPlan, Plan, Status, Step, holds_of, plan_from_json
 from mhandling.timeline import INF, Hold
 
@@ -49,6 +58,21 @@ REJECTED = "once the arcs rejected by the checker are removed ("
 TOO_MANY = re.compile(r"more than (\d+) arcs rejected by the checker")
 #: times [s] from which a double no longer keeps the microsecond (its spacing is 1e-6 at 2**33)
 PRECISE_TIME = 2.0**32
+#: The environment variable that makes the planners check their own plans (any value but
+#: empty, ``0``, ``false`` or ``no``).
+CHECK_ENV = "MHANDLING_CHECK_PLANS"
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One broken rule of a plan: ``V0`` to ``V3``, or ``makespan`` (a declared makespan that
+    is not the last delivery), and what breaks it."""
+
+    rule: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.rule}: {self.message}"
 
 
 def fmt(t: float) -> str:
@@ -70,9 +94,21 @@ def validate_plan(
     keys ``(source, target)``), which a skipped object may not use; without it, the arcs its
     reason names are taken.
     """
-    errors: list[str] = []
-    errors += _check_objects(plan, domain)
-    errors += _check_skips(plan, domain, rejected or {})
+    return [v.message for v in violations(plan, domain, rejected)]
+
+
+def violations(
+    plan: Plan,
+    domain: Domain,
+    rejected: Mapping[str, Iterable[tuple[State, State]]] | None = None,
+    *,
+    skips: bool = True,
+) -> list[Violation]:
+    """Every violation of rules V0 to V3, with the rule it breaks (without ``skips``, V0's
+    rule that a skipped object has no open path is left out)."""
+    out = _tagged("V0", _check_objects(plan, domain))
+    if skips:
+        out += _tagged("V0", _check_skips(plan, domain, rejected or {}))
     holds: list[Hold] = []
     for op in plan.objects:
         if op.status is not Status.PLANNED:
@@ -82,20 +118,49 @@ def validate_plan(
         except KeyError:
             continue
         problems = _check_path(op.name, op.steps, domain)
-        errors += problems
+        out += _tagged("V1", problems)
         if not problems:
             holds += holds_of(obj.initial.ee, op.name, op.steps)
     if plan.declared_makespan is not None and abs(plan.declared_makespan - plan.makespan) > 1e-3:
-        errors.append(
-            f"plan: makespan {fmt(plan.declared_makespan)} is not the last delivery at "
-            f"{fmt(plan.makespan)}"
+        out.append(
+            Violation(
+                "makespan",
+                f"plan: makespan {fmt(plan.declared_makespan)} is not the last delivery at "
+                f"{fmt(plan.makespan)}",
+            )
         )
     for ee in domain.end_effectors:
         mine = sorted((h for h in holds if h.ee == ee.name), key=lambda h: (h.start, h.end))
-        errors += _check_capacity(ee.name, ee.capacity, mine)
+        out += _tagged("V2", _check_capacity(ee.name, ee.capacity, mine))
         if ee.movable and ee.capacity == 1:
-            errors += _check_travel(domain, ee.name, ee.home, mine)
-    return errors
+            out += _tagged("V3", _check_travel(domain, ee.name, ee.home, mine))
+    return out
+
+
+def _tagged(rule: str, messages: Iterable[str]) -> list[Violation]:
+    return [Violation(rule, m) for m in messages]
+
+
+def checking(check: bool | None = None) -> bool:
+    """Whether a planner checks its own plan: ``check`` when given, else :data:`CHECK_ENV`."""
+    if check is not None:
+        return check
+    return os.environ.get(CHECK_ENV, "").strip().lower() not in ("", "0", "false", "no")
+
+
+def check_plan(plan: Plan, domain: Domain) -> Plan:
+    """``plan`` when it keeps the rules for ``domain`` (V0's skip rule aside: see the module
+    text).
+
+    Raises:
+        InvalidPlanError: Naming the planner, the rules broken and the first violations.
+    """
+    found = violations(plan, domain, skips=False)
+    if found:
+        raise InvalidPlanError(
+            plan.planner, domain.scenario, [v.rule for v in found], [v.message for v in found]
+        )
+    return plan
 
 
 def _check_objects(plan: Plan, domain: Domain) -> list[str]:
