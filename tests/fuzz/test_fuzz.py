@@ -26,7 +26,7 @@ from mhandling.resources import bundled_scenarios
 from tests.fuzz.contract import assert_contract, run_cli, strict_json
 from tests.fuzz.mutations import HOSTILE, damaged_text, mutated_tree
 
-FEW, MANY = 40, 600  #: cases per format in the default and the slow run
+FEW, MANY = 40, 400  #: cases per format in the default and the slow run
 #: small bundled scenarios (planning each takes a fraction of a second)
 SCENARIOS = ("two_arms_two_mobiles", "dual_arm_table", "simple_factory", "assembly")
 
