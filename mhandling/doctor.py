@@ -34,6 +34,8 @@ from packaging.specifiers import InvalidSpecifier, SpecifierSet
 from packaging.utils import canonicalize_name
 from packaging.version import InvalidVersion, Version
 
+from mhandling import jsonout
+from mhandling.checks import read_text
 from mhandling.errors import InputError
 
 #: The scientific stack whose versions the doctor reports, in the order it prints them.
@@ -186,7 +188,7 @@ class Report:
 
     def write(self, path: Path) -> None:
         """Write :meth:`to_json` to ``path`` (strict JSON: no NaN or infinity)."""
-        path.write_text(json.dumps(self.to_json(), indent=1, allow_nan=False) + "\n")
+        jsonout.write(path, self.to_json())
 
 
 def _within(version: str, specifiers: SpecifierSet) -> bool:
@@ -249,12 +251,7 @@ def read_lock(path: Path) -> dict[str, str]:
     Raises:
         InputError: the file cannot be read or a line is not a requirement.
     """
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise InputError(str(path), "", f"cannot read file ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise InputError(str(path), "", "not a text file") from None
+    text = read_text(path, InputError)
     pins: dict[str, str] = {}
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.split("#", 1)[0].strip()

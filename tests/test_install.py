@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from mhandling.doctor import read_lock
+
 ROOT = Path(__file__).resolve().parents[1]
 LOCK = ROOT / "scripts" / "constraints.txt"
 
@@ -91,11 +93,7 @@ def test_the_wheel_runs_the_main_job_in_a_new_venv(tmp_path: Path) -> None:
         timeout=300,
     ).stdout.split()
     assert Path(located[0]).is_relative_to(venv)  # not this checkout
-    locked = {
-        line.partition("==")[0]: line.partition("==")[2]
-        for line in LOCK.read_text().splitlines()
-        if "==" in line
-    }
+    locked = read_lock(LOCK)
     assert located[1] == locked["mujoco"]
     mhandling = str(venv / "bin" / "mhandling")
     _run([mhandling, "doctor", "--json", "doctor.json"], cwd=work, timeout=300)

@@ -443,9 +443,9 @@ def run_command(
     if video is not None:
         console.print(f"video -> {video}", highlight=False)
     if json_out is not None:
-        import json
+        from mhandling import jsonout
 
-        text = json.dumps(report, indent=1, allow_nan=False) + "\n"
+        text = jsonout.dumps(report, str(json_out))
         try:
             json_out.write_text(text)
         except OSError as exc:
