@@ -1,26 +1,38 @@
 """mhandling: multi-object handling by heterogeneous robots.
 
-The planning core (:mod:`mhandling.domain`, :mod:`mhandling.planner`, :mod:`mhandling.validate`,
-:mod:`mhandling.commands`) needs no MuJoCo. Importing the package registers the Gymnasium
-environments ``mhandling/<Name>-v0`` (:mod:`mhandling.registration`); ``HandlingEnv``,
+The planning core (:mod:`mhandling.planning.domain`, :mod:`mhandling.planning.planner`,
+:mod:`mhandling.plans.validate`,
+:mod:`mhandling.plans.commands`) needs no MuJoCo. Importing the package registers the Gymnasium
+environments ``mhandling/<Name>-v0`` (:mod:`mhandling.envs.registration`); ``HandlingEnv``,
 ``RandomFactoryEnv`` and ``ExpertPolicy`` are loaded on first use.
 """
 
 from typing import Any
 
-from mhandling.domain import Arc, ArcKind, Domain, EndEffector, ObjectSpec, State, Workspace
+from mhandling import _compat
+from mhandling._version import __version__
+from mhandling.envs.registration import register_envs
 from mhandling.errors import MhandlingError
-from mhandling.plan import Action, ActionType, Command, ObjectPlan, Plan, Status, Step
-from mhandling.planner import plan_domain
-from mhandling.registration import register_envs
-from mhandling.validate import validate_plan
+from mhandling.planning.domain import (
+    Arc,
+    ArcKind,
+    Domain,
+    EndEffector,
+    ObjectSpec,
+    State,
+    Workspace,
+)
+from mhandling.planning.planner import plan_domain
+from mhandling.plans.plan import Action, ActionType, Command, ObjectPlan, Plan, Status, Step
+from mhandling.plans.validate import validate_plan
 
 register_envs()
+_compat.install()
 
 _LAZY = {
-    "ExpertPolicy": "mhandling.expert",
-    "HandlingEnv": "mhandling.gym_env",
-    "RandomFactoryEnv": "mhandling.gym_env",
+    "ExpertPolicy": "mhandling.policies.expert",
+    "HandlingEnv": "mhandling.envs.handling",
+    "RandomFactoryEnv": "mhandling.envs.handling",
 }
 
 
@@ -31,8 +43,6 @@ def __getattr__(name: str) -> Any:
         return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'mhandling' has no attribute {name!r}")
 
-
-__version__ = "0.1.0"
 
 __all__ = [
     "Action",
@@ -53,6 +63,7 @@ __all__ = [
     "Status",
     "Step",
     "Workspace",
+    "__version__",
     "plan_domain",
     "validate_plan",
 ]

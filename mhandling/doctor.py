@@ -10,7 +10,7 @@ The supported ranges are those of mhandling's own requirements
 (:func:`importlib.metadata.requires`, so ``pyproject.toml`` is their single source; from a
 source tree that is not installed, its ``pyproject.toml`` is read). The lock file is the pip
 constraints file of tested versions (``scripts/constraints.txt``, shipped in the wheel as
-``mhandling/_data/constraints.txt``; :func:`mhandling.resources.lock_file`): a version other
+``mhandling/_data/constraints.txt``; :func:`mhandling.io.resources.lock_file`): a version other
 than the lock's is only a note, a version outside the supported range or a missing package is
 a warning. EGL is tried in a child process, since MuJoCo chooses its OpenGL backend when it is
 imported.
@@ -34,9 +34,9 @@ from packaging.specifiers import InvalidSpecifier, SpecifierSet
 from packaging.utils import canonicalize_name
 from packaging.version import InvalidVersion, Version
 
-from mhandling import jsonout
-from mhandling.checks import read_text
 from mhandling.errors import InputError
+from mhandling.io import jsonout
+from mhandling.io.checks import read_text
 
 #: The scientific stack whose versions the doctor reports, in the order it prints them.
 STACK: tuple[str, ...] = (

@@ -116,7 +116,7 @@ class PlanningError(MhandlingError):
 
 
 class InvalidPlanError(PlanningError):
-    """A planner made a plan that :mod:`mhandling.validate` rejects: a bug of the planner,
+    """A planner made a plan that :mod:`mhandling.plans.validate` rejects: a bug of the planner,
     found by its self-check (``MHANDLING_CHECK_PLANS=1``, or ``check=True``).
 
     Attributes:

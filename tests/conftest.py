@@ -8,7 +8,7 @@ import os
 # at collection: choose headless EGL before any of them can import mujoco.
 os.environ.setdefault("MUJOCO_GL", "egl")
 # Every planner checks its own plan with the validator before returning it, in this process and
-# in the command lines the tests start (mhandling.validate.CHECK_ENV): an invalid plan fails
+# in the command lines the tests start (mhandling.plans.validate.CHECK_ENV): an invalid plan fails
 # the test that made it, naming the rule.
 os.environ["MHANDLING_CHECK_PLANS"] = "1"
 
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from mhandling.domain import Arc, Domain, EndEffector, ObjectSpec, State, Workspace
+from mhandling.planning.domain import Arc, Domain, EndEffector, ObjectSpec, State, Workspace
 
 DATA = Path(__file__).parent / "data"
 EXAMPLES = DATA / "examples"

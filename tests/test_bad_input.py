@@ -16,7 +16,7 @@ from typing import Any
 import pytest
 import yaml
 
-from mhandling.cli import main
+from mhandling.cli.app import main
 from tests.conftest import EXAMPLES
 
 BASE: dict[str, Any] = {
@@ -425,7 +425,7 @@ DIGITS = "9" * 5000  # beyond Python's 4,300 digits of int()
 def cli(args: list[str], timeout: float = 20.0) -> tuple[int, str, str, float]:
     """``mhandling ARGS`` in a subprocess: exit status, stdout, stderr and seconds taken."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    code = "from mhandling.cli import main; main()"
+    code = "from mhandling.cli.app import main; main()"
     t0 = time.perf_counter()
     proc = subprocess.run(
         [sys.executable, "-c", code, *args],
@@ -690,8 +690,8 @@ def test_plan_commands_must_be_a_list(refused: Any, tmp_path: Path) -> None:
 def test_bad_database_rows(
     refused: Any, sql: str, entry: str, fragment: str, tmp_path: Path
 ) -> None:
-    from mhandling.database import compile_scenario
-    from mhandling.scenario import load_scenario
+    from mhandling.io.database import compile_scenario
+    from mhandling.io.scenario import load_scenario
 
     path = tmp_path / "f.db"
     compile_scenario(load_scenario(write_yaml(tmp_path, BASE)), path)
@@ -706,7 +706,7 @@ def test_bad_database_rows(
 
 
 def test_yaml_is_read_with_the_c_loader() -> None:
-    from mhandling.checks import _Loader
+    from mhandling.io.checks import _Loader
 
     if yaml.__with_libyaml__:
         assert issubclass(_Loader, yaml.CSafeLoader)

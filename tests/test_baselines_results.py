@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from mhandling.baselines.compare import SAVED_ALGOS, read_table
-from mhandling.cli import main
+from mhandling.cli.app import main
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "baselines" / "results"

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import pytest
 
-from mhandling.bounds import lower_bound
-from mhandling.domain import Arc, Domain, EndEffector, ObjectSpec, State, Workspace
-from mhandling.generate import line_factory
-from mhandling.inputs import load_input
-from mhandling.planner import plan_domain
-from mhandling.resources import bundled_scenarios
+from mhandling.io.inputs import load_input
+from mhandling.io.resources import bundled_scenarios
+from mhandling.planning.bounds import lower_bound
+from mhandling.planning.domain import Arc, Domain, EndEffector, ObjectSpec, State, Workspace
+from mhandling.planning.generate import line_factory
+from mhandling.planning.planner import plan_domain
 from tests.conftest import random_domain
 
 

@@ -1,4 +1,5 @@
-"""GraphToCartesian, GetFailedConversion and backtracking (mhandling.sim.cartesian): object and
+"""GraphToCartesian, GetFailedConversion and backtracking (mhandling.sim.grasp.cartesian): object
+and
 grasp poses, step conversions, and plans that go around kinematically impossible arcs."""
 
 from __future__ import annotations
@@ -12,14 +13,14 @@ import numpy as np
 import pytest
 import yaml
 
-from mhandling.domain import ArcKind, State
-from mhandling.inputs import load_input
-from mhandling.plan import Step
-from mhandling.planner import PlanStats, plan_domain
-from mhandling.resources import bundled_scenarios
-from mhandling.scenario import Scenario, load_scenario, scenario_from_dict
-from mhandling.sim import names
-from mhandling.sim.cartesian import (
+from mhandling.io.inputs import load_input
+from mhandling.io.resources import bundled_scenarios
+from mhandling.io.scenario import Scenario, load_scenario, scenario_from_dict
+from mhandling.planning.domain import ArcKind, State
+from mhandling.planning.planner import PlanStats, plan_domain
+from mhandling.plans.plan import Step
+from mhandling.plans.validate import validate_plan
+from mhandling.sim.grasp.cartesian import (
     CARRY_CLEARANCE,
     RETREAT,
     RETREAT_LIFTS,
@@ -38,8 +39,8 @@ from mhandling.sim.cartesian import (
     plan_with_kinematics,
     slot_xy,
 )
-from mhandling.sim.scene import Scene, build_scene
-from mhandling.validate import validate_plan
+from mhandling.sim.scene import names
+from mhandling.sim.scene.builder import Scene, build_scene
 
 SCENARIOS = sorted(bundled_scenarios())
 
@@ -614,7 +615,7 @@ def test_plan_cli_backtracks_on_arcs_the_scene_cannot_realise(
 ) -> None:
     import sys
 
-    from mhandling.cli import main
+    from mhandling.cli.app import main
 
     monkeypatch.setattr(sys, "argv", ["mhandling", "plan", "dual_arm_table", "--kinematics", "-q"])
     with pytest.raises(SystemExit) as exc:

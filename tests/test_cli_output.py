@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import typer
 
-from mhandling.cli import app
+from mhandling.cli.app import app
 from tests.test_bad_input import run
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -26,7 +26,7 @@ def cli(
     base = {k: v for k, v in os.environ.items() if k not in ("COLUMNS", "TERMINAL_WIDTH")}
     base["PYTHONPATH"] = str(ROOT)
     return subprocess.run(
-        [sys.executable, "-c", "from mhandling.cli import main; main()", *args],
+        [sys.executable, "-c", "from mhandling.cli.app import main; main()", *args],
         capture_output=True,
         text=True,
         env={**base, **(env or {})},

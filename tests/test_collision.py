@@ -10,12 +10,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from mhandling.resources import bundled_scenarios
-from mhandling.scenario import load_scenario
+from mhandling.io.resources import bundled_scenarios
+from mhandling.io.scenario import load_scenario
 from mhandling.sim.collision import derive_body_collision, focus_model, set_collision_fields
-from mhandling.sim.motion import ArmValidity, collision_model
-from mhandling.sim.physics import PhysicsWorld
-from mhandling.sim.scene import Scene, build_scene
+from mhandling.sim.motion.planning import ArmValidity, collision_model
+from mhandling.sim.scene.builder import Scene, build_scene
+from mhandling.sim.worlds.physics import PhysicsWorld
 
 PENETRATION = 1e-4  #: the planner's threshold [m]
 #: (scenario, arm, what the arm does: None, ("take", object) or ("hold", object))

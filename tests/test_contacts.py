@@ -1,5 +1,6 @@
 """The object an arm goes to take: its gripper may touch it, its links may not, in the motion
-planner (mhandling.sim.motion) and in the run's contact check (mhandling.sim.execute)."""
+planner (mhandling.sim.motion.planning) and in the run's contact check
+(mhandling.sim.execution.executor)."""
 
 from __future__ import annotations
 
@@ -9,15 +10,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from mhandling.plan import Action, ActionType
-from mhandling.resources import bundled_scenarios
-from mhandling.scenario import load_scenario
-from mhandling.sim import execute, names
-from mhandling.sim.cartesian import Pose
-from mhandling.sim.execute import Executor
-from mhandling.sim.motion import ArmValidity, MotionError, gripper_geoms, plan_arm
-from mhandling.sim.physics import PhysicsWorld
-from mhandling.sim.scene import Scene, build_scene
+from mhandling.io.resources import bundled_scenarios
+from mhandling.io.scenario import load_scenario
+from mhandling.plans.plan import Action, ActionType
+from mhandling.sim.execution import executor as execute
+from mhandling.sim.execution.executor import Executor
+from mhandling.sim.grasp.cartesian import Pose
+from mhandling.sim.motion.planning import ArmValidity, MotionError, gripper_geoms, plan_arm
+from mhandling.sim.scene import names
+from mhandling.sim.scene.builder import Scene, build_scene
+from mhandling.sim.worlds.physics import PhysicsWorld
 
 ARM, OBJ, OTHER = "KL", "object1", "object2"
 LINK = f"{ARM}/link4_collision"

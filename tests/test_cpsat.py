@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import pytest
 
-from mhandling.bounds import lower_bound
-from mhandling.cpsat import CpsatInfo, plan_cpsat
-from mhandling.generate import line_factory
-from mhandling.inputs import load_input
-from mhandling.order import plan_ordered
-from mhandling.validate import validate_plan
+from mhandling.io.inputs import load_input
+from mhandling.planning.bounds import lower_bound
+from mhandling.planning.cpsat import CpsatInfo, plan_cpsat
+from mhandling.planning.generate import line_factory
+from mhandling.planning.order import plan_ordered
+from mhandling.plans.validate import validate_plan
 from tests.conftest import random_domain
 
 SMALL = [(2, 1, 4, 0), (2, 2, 4, 2), (3, 1, 5, 4)]

@@ -1,4 +1,4 @@
-"""Every bundled scenario, run end to end in the kinematic mode (mhandling.sim.run): planned with
+"""Every bundled scenario, run end to end in the kinematic mode (mhandling.pipeline): planned with
 the kinematic check, executed in MuJoCo, every object delivered at its goal within the
 executor's tolerances, and no collision recorded by the run's own check; the assembly's parts
 end ready to be put together."""
@@ -13,12 +13,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from mhandling.resources import bundled_scenarios
-from mhandling.scenario import Scenario, load_scenario
-from mhandling.sim.cartesian import Pose
-from mhandling.sim.execute import POS_TOLERANCE, ROT_TOLERANCE, Executor
-from mhandling.sim.run import run_scenario
-from mhandling.sim.scene import models_dir
+from mhandling.io.resources import bundled_scenarios
+from mhandling.io.scenario import Scenario, load_scenario
+from mhandling.pipeline import run_scenario
+from mhandling.sim.execution.executor import POS_TOLERANCE, ROT_TOLERANCE, Executor
+from mhandling.sim.grasp.cartesian import Pose
+from mhandling.sim.scene.builder import models_dir
 
 #: runs longer than about 20 s on this machine (whole run: scene, kinematic plan, execution)
 SLOW = {"assembly_chain"}

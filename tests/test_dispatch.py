@@ -9,12 +9,12 @@ from typing import Any
 
 import pytest
 
-from mhandling.plan import Action, ActionType
-from mhandling.resources import bundled_scenarios
-from mhandling.scenario import load_scenario
-from mhandling.sim.execute import ExecutionError, Executor, _parts, _Queued
-from mhandling.sim.run import RunModeError, run_scenario
-from mhandling.sim.scene import build_scene
+from mhandling.io.resources import bundled_scenarios
+from mhandling.io.scenario import load_scenario
+from mhandling.pipeline import RunModeError, run_scenario
+from mhandling.plans.plan import Action, ActionType
+from mhandling.sim.execution.executor import ExecutionError, Executor, _parts, _Queued
+from mhandling.sim.scene.builder import build_scene
 
 
 def _q(kind: ActionType, ee: str, obj: str) -> _Queued:
@@ -57,7 +57,15 @@ def test_an_unknown_dispatch_is_refused() -> None:
         Executor(scene, dispatch="fastest")
     with pytest.raises(RunModeError, match="unknown dispatch 'fastest'"):
         run_scenario(load_scenario(bundled_scenarios()["two_arms_one_mobile"]), dispatch="fastest")
-    cli = [sys.executable, "-m", "mhandling.cli", "run", "two_arms_one_mobile", "--dispatch", "x"]
+    cli = [
+        sys.executable,
+        "-m",
+        "mhandling.cli.app",
+        "run",
+        "two_arms_one_mobile",
+        "--dispatch",
+        "x",
+    ]
     out = subprocess.run(cli, capture_output=True, text=True, check=False)
     assert out.returncode == 2
     assert "unknown dispatch 'x'" in out.stderr + out.stdout and "Traceback" not in out.stderr

@@ -199,7 +199,7 @@ def test_egl_failures_are_reported_in_one_line() -> None:
 def test_lock_file_is_looked_up_in_the_wheel_then_the_repository(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from mhandling import resources
+    from mhandling.io import resources
 
     package = tmp_path / "mhandling"
     monkeypatch.setattr(resources, "_PACKAGE", package)

@@ -17,12 +17,12 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import mhandling
-from mhandling.domain import Domain
-from mhandling.env_errors import EnvConfigError
-from mhandling.gym_env import HandlingEnv, RandomFactoryEnv, no_episode_finished
-from mhandling.plan import ObjectPlan, Plan, Status, Step
-from mhandling.registration import BUNDLED_ENVS, env_ids
-from mhandling.validate import validate_plan
+from mhandling.envs.errors import EnvConfigError
+from mhandling.envs.handling import HandlingEnv, RandomFactoryEnv, no_episode_finished
+from mhandling.envs.registration import BUNDLED_ENVS, env_ids
+from mhandling.planning.domain import Domain
+from mhandling.plans.plan import ObjectPlan, Plan, Status, Step
+from mhandling.plans.validate import validate_plan
 from tests.conftest import random_domain
 
 ENV_IDS = env_ids()
@@ -115,7 +115,7 @@ def test_import_and_abstract_environments_load_no_mujoco() -> None:
 
 
 def test_any_scenario_path_is_an_environment(tmp_path) -> None:
-    from mhandling.resources import bundled_scenarios
+    from mhandling.io.resources import bundled_scenarios
 
     env = gym.make("mhandling/DualArmTable-v0", scenario=str(bundled_scenarios()["assembly"]))
     assert env.unwrapped.domain.scenario == "assembly"
@@ -290,7 +290,7 @@ def test_step_limit_truncates_and_says_so() -> None:
 def deadlock_domain(folder: Path) -> Path:
     """A domain JSON in ``folder`` whose two objects need each other's holder: every episode
     ends stuck at its first step."""
-    from mhandling.domain import Arc, EndEffector, ObjectSpec, State, Workspace
+    from mhandling.planning.domain import Arc, EndEffector, ObjectSpec, State, Workspace
 
     a, b = State("A", "g", "w"), State("B", "g", "w")
     domain = Domain(

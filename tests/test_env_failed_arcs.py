@@ -18,12 +18,12 @@ from mhandling.baselines.compare import (
 )
 from mhandling.baselines.errors import RunError
 from mhandling.baselines.evaluate import Evaluation, evaluate
-from mhandling.gym_env import HandlingEnv
-from mhandling.plan import Step
-from mhandling.resources import bundled_scenarios
-from mhandling.scenario import load_scenario
-from mhandling.sim.execute import WAIT_LIMIT, Executor
-from mhandling.sim.scene import build_scene
+from mhandling.envs.handling import HandlingEnv
+from mhandling.io.resources import bundled_scenarios
+from mhandling.io.scenario import load_scenario
+from mhandling.plans.plan import Step
+from mhandling.sim.execution.executor import WAIT_LIMIT, Executor
+from mhandling.sim.scene.builder import build_scene
 
 #: object3 stands behind object1 and object2 on the left table of the Fig. 8 factory: the left
 #: arm's side grasp of it hits them while they stand there

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import mhandling
-from mhandling.env_errors import EnvConfigError, ModeUnavailableError
-from mhandling.gym_env import HandlingEnv, RandomFactoryEnv
-from mhandling.sim.execute import POS_TOLERANCE
+from mhandling.envs.errors import EnvConfigError, ModeUnavailableError
+from mhandling.envs.handling import HandlingEnv, RandomFactoryEnv
+from mhandling.sim.execution.executor import POS_TOLERANCE
 
 
 def run(env: gym.Env, steps: int, seed: int = 0) -> list[tuple]:
@@ -94,7 +94,7 @@ def test_bad_failure_rules_fail_at_make(kwargs: dict, message: str) -> None:
 
 
 def test_physics_mode_runs_the_arcs_in_dynamics() -> None:
-    from mhandling.sim.physics import PhysicsWorld
+    from mhandling.sim.worlds.physics import PhysicsWorld
 
     # the expert's first arcs (object1 taken by KL, carried to the exchange, set on M1's tray)
     env = HandlingEnv("two_arms_two_mobiles", mode="physics")

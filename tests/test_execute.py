@@ -1,4 +1,4 @@
-"""Kinematic execution of plans (mhandling.sim.execute)."""
+"""Kinematic execution of plans (mhandling.sim.execution.executor)."""
 
 from __future__ import annotations
 
@@ -9,11 +9,16 @@ from typing import Any
 
 import pytest
 
-from mhandling.resources import bundled_scenarios
-from mhandling.scenario import Scenario, load_scenario
-from mhandling.sim import execute
-from mhandling.sim.cartesian import plan_with_kinematics
-from mhandling.sim.execute import POS_TOLERANCE, ROT_TOLERANCE, RunReport, execute_kinematic
+from mhandling.io.resources import bundled_scenarios
+from mhandling.io.scenario import Scenario, load_scenario
+from mhandling.sim.execution import executor as execute
+from mhandling.sim.execution.executor import (
+    POS_TOLERANCE,
+    ROT_TOLERANCE,
+    RunReport,
+    execute_kinematic,
+)
+from mhandling.sim.grasp.cartesian import plan_with_kinematics
 
 
 @functools.cache

@@ -10,11 +10,11 @@ import pytest
 from typer.testing import CliRunner
 
 import mhandling
-from mhandling.cli import app
-from mhandling.gym_env import RandomFactoryEnv
-from mhandling.plan import Status
-from mhandling.registration import env_ids
-from mhandling.rollout import load_episodes, write_rollouts
+from mhandling.cli.app import app
+from mhandling.envs.handling import RandomFactoryEnv
+from mhandling.envs.registration import env_ids
+from mhandling.plans.plan import Status
+from mhandling.policies.rollout import load_episodes, write_rollouts
 from tests.test_env import deadlock_domain, domain_envs, expert_episode
 
 ENV_IDS = env_ids()
@@ -140,7 +140,7 @@ def test_rollout_command_in_kinematic_mode(tmp_path) -> None:
     import subprocess
     import sys
 
-    bad = [sys.executable, "-m", "mhandling.cli", *cmd[:3], "wishful", "--out", str(out)]
+    bad = [sys.executable, "-m", "mhandling.cli.app", *cmd[:3], "wishful", "--out", str(out)]
     done = subprocess.run(bad, check=False, capture_output=True, text=True)
     assert done.returncode == 2 and "unknown mode 'wishful'" in done.stderr
 
@@ -149,7 +149,15 @@ def test_rollout_command_refuses_bad_input(tmp_path) -> None:
     import subprocess
     import sys
 
-    cmd = [sys.executable, "-m", "mhandling.cli", "rollout", "NoSuch-v0", "--out", str(tmp_path)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "mhandling.cli.app",
+        "rollout",
+        "NoSuch-v0",
+        "--out",
+        str(tmp_path),
+    ]
     done = subprocess.run(cmd, check=False, capture_output=True, text=True)
     assert done.returncode == 2 and "unknown environment 'NoSuch-v0'" in done.stderr
     assert "Traceback" not in done.stderr
@@ -173,7 +181,7 @@ def test_maskable_ppo_trains_a_few_hundred_steps(env_id: str) -> None:
 def test_bench_env_reports_its_figures() -> None:
     from rich.console import Console
 
-    from mhandling.env_bench import bench_env
+    from mhandling.bench.env import bench_env
 
     console = Console(record=True, width=100)
     (r,) = bench_env(["mhandling/TwoArmsTwoMobiles-v0"], seconds=0.05, console=console)

@@ -11,14 +11,14 @@ from pathlib import Path
 import jsonschema
 import pytest
 
-from mhandling.cli import main
-from mhandling.database import compile_scenario, load_domain_db
-from mhandling.domain import load_domain_json
-from mhandling.inputs import load_input
-from mhandling.planner import plan_domain
-from mhandling.resources import bundled_scenarios, data_dir
-from mhandling.scenario import load_scenario
-from mhandling.validate import validate_plan
+from mhandling.cli.app import main
+from mhandling.io.database import compile_scenario, load_domain_db
+from mhandling.io.inputs import load_input
+from mhandling.io.resources import bundled_scenarios, data_dir
+from mhandling.io.scenario import load_scenario
+from mhandling.planning.domain import load_domain_json
+from mhandling.planning.planner import plan_domain
+from mhandling.plans.validate import validate_plan
 from tests.conftest import EXAMPLES
 
 SCHEMAS = data_dir("schemas")
@@ -49,7 +49,7 @@ def test_our_domains_and_plans_follow_the_schemas(name: str) -> None:
     ("planner", "order"), [("sipp", "fifo"), ("sipp", "search"), ("cpsat", "fifo")]
 )
 def test_solved_plans_with_their_bound_follow_the_schema(planner: str, order: str) -> None:
-    from mhandling.solve import solve
+    from mhandling.planning.solve import solve
 
     domain = load_input("two_arms_two_mobiles").domain
     plan = solve(domain, planner=planner, order=order, time_limit=1.0).to_json()
@@ -234,7 +234,7 @@ def test_a_plan_its_json_cannot_hold_is_refused_on_its_own(extra: float, problem
     import dataclasses
 
     from mhandling.errors import OutputError
-    from mhandling.validate import checked_json
+    from mhandling.plans.validate import checked_json
 
     domain = load_input("two_arms_two_mobiles").domain
     huge = dataclasses.replace(
@@ -255,9 +255,9 @@ def test_plan_files_are_strict_json_checked_as_read_back(tmp_path: Path) -> None
     import dataclasses
     import math
 
-    from mhandling import jsonout
     from mhandling.errors import OutputError
-    from mhandling.validate import checked_json
+    from mhandling.io import jsonout
+    from mhandling.plans.validate import checked_json
 
     domain = load_input("two_arms_two_mobiles").domain
     plan = plan_domain(domain)

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 from matplotlib.image import imread
 
-from mhandling.domain import Domain
-from mhandling.gantt import gantt_chart
-from mhandling.generate import line_factory
-from mhandling.planner import plan_domain
+from mhandling.planning.domain import Domain
+from mhandling.planning.generate import line_factory
+from mhandling.planning.planner import plan_domain
+from mhandling.plans.gantt import gantt_chart
 
 
 def _colours(path: Path) -> int:

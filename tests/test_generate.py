@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import pytest
 
-from mhandling.domain import ArcKind
-from mhandling.generate import line_factory
-from mhandling.plan import Status
-from mhandling.planner import plan_domain
-from mhandling.validate import validate_plan
+from mhandling.planning.domain import ArcKind
+from mhandling.planning.generate import line_factory
+from mhandling.planning.planner import plan_domain
+from mhandling.plans.plan import Status
+from mhandling.plans.validate import validate_plan
 
 
 def test_same_seed_same_domain_other_seed_other_domain() -> None:

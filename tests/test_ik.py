@@ -1,4 +1,4 @@
-"""Inverse kinematics (mhandling.sim.ik) and the reach cuboids built on it.
+"""Inverse kinematics (mhandling.sim.kinematics.ik) and the reach cuboids built on it.
 
 Every result is checked independently: forward kinematics and MuJoCo's own contact detection at
 the returned configuration, and the joint ranges of the model. The timing test prints the IK
@@ -16,7 +16,8 @@ import pytest
 import yaml
 
 from mhandling.geometry import Box
-from mhandling.sim import ik, names
+from mhandling.sim.kinematics import ik
+from mhandling.sim.scene import names
 
 EE = ik.REACH_EE
 TCP = names.tcp_site(EE)

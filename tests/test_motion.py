@@ -1,4 +1,4 @@
-"""Motion planning (mhandling.sim.motion): arm paths with OMPL, mobile-base paths on an
+"""Motion planning (mhandling.sim.motion.planning): arm paths with OMPL, mobile-base paths on an
 occupancy grid, time parameterisation, and the benchmark's figures."""
 
 from __future__ import annotations
@@ -16,11 +16,11 @@ import pytest
 from rich.console import Console
 
 from mhandling.errors import MhandlingError
-from mhandling.resources import bundled_scenarios
-from mhandling.scenario import load_scenario
-from mhandling.sim import motion
-from mhandling.sim.ik import solve_ik
-from mhandling.sim.motion import (
+from mhandling.io.resources import bundled_scenarios
+from mhandling.io.scenario import load_scenario
+from mhandling.sim.kinematics.ik import solve_ik
+from mhandling.sim.motion import planning as motion
+from mhandling.sim.motion.planning import (
     ArmValidity,
     JointPath,
     MotionError,
@@ -29,7 +29,7 @@ from mhandling.sim.motion import (
     plan_base,
     time_parameterize,
 )
-from mhandling.sim.scene import Scene, build_scene
+from mhandling.sim.scene.builder import Scene, build_scene
 
 #: two configurations of KL whose straight segment collides (the arm sweeps from beside the
 #: left workbench round to the mobile robot's side)
@@ -433,10 +433,10 @@ def test_bench_motion_reports_planning_and_check_costs(scene: Scene) -> None:
 def test_planning_prints_nothing() -> None:
     code = (
         "import numpy as np\n"
-        "from mhandling.resources import bundled_scenarios\n"
-        "from mhandling.scenario import load_scenario\n"
-        "from mhandling.sim.scene import build_scene\n"
-        "from mhandling.sim.motion import MotionError, plan_arm\n"
+        "from mhandling.io.resources import bundled_scenarios\n"
+        "from mhandling.io.scenario import load_scenario\n"
+        "from mhandling.sim.scene.builder import build_scene\n"
+        "from mhandling.sim.motion.planning import MotionError, plan_arm\n"
         "s = build_scene(load_scenario(bundled_scenarios()['two_arms_two_mobiles']))\n"
         "d = s.data_at_home()\n"
         "a = np.array([-1.2, 0.9, 0.0, -1.0, 0.0, 0.8, 0.0])\n"

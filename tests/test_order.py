@@ -8,10 +8,10 @@ import itertools
 import pytest
 
 from mhandling.errors import PlanningError
-from mhandling.generate import line_factory
-from mhandling.order import BEST_MAX, order_search, plan_ordered
-from mhandling.planner import QueuePlanner, plan_domain
-from mhandling.validate import validate_plan
+from mhandling.planning.generate import line_factory
+from mhandling.planning.order import BEST_MAX, order_search, plan_ordered
+from mhandling.planning.planner import QueuePlanner, plan_domain
+from mhandling.plans.validate import validate_plan
 from tests.conftest import random_domain
 
 SMALL = [(2, 1, 5, 0), (2, 2, 4, 3), (3, 1, 6, 4), (3, 2, 5, 1)]

@@ -1,4 +1,4 @@
-"""The physics world (mhandling.sim.physics): tracking, grasps, objects riding on holders."""
+"""The physics world (mhandling.sim.worlds.physics): tracking, grasps, objects riding on holders."""
 
 from __future__ import annotations
 
@@ -13,13 +13,22 @@ import numpy as np
 import pytest
 import yaml
 
-from mhandling.plan import Plan
-from mhandling.resources import bundled_scenarios
-from mhandling.scenario import load_scenario
-from mhandling.sim import execute, names
-from mhandling.sim.cartesian import Pose, StepConversion, convert_step, plan_with_kinematics
-from mhandling.sim.motion import JointPath, Trajectory, plan_arm, plan_base, time_parameterize
-from mhandling.sim.physics import (
+from mhandling.io.resources import bundled_scenarios
+from mhandling.io.scenario import load_scenario
+from mhandling.pipeline import run_scenario
+from mhandling.plans.plan import Plan
+from mhandling.sim.execution import executor as execute
+from mhandling.sim.grasp.cartesian import Pose, StepConversion, convert_step, plan_with_kinematics
+from mhandling.sim.motion.planning import (
+    JointPath,
+    Trajectory,
+    plan_arm,
+    plan_base,
+    time_parameterize,
+)
+from mhandling.sim.scene import names
+from mhandling.sim.scene.builder import GRIPPER_OPEN, Scene, build_scene, geom_entity
+from mhandling.sim.worlds.physics import (
     GRASP_REACH,
     RELEASE_SNAP,
     REST_TIME,
@@ -28,8 +37,6 @@ from mhandling.sim.physics import (
     GraspError,
     PhysicsWorld,
 )
-from mhandling.sim.run import run_scenario
-from mhandling.sim.scene import GRIPPER_OPEN, Scene, build_scene, geom_entity
 from tests.test_bad_input import expect_error, run, write_yaml
 from tests.test_delivery import assert_ready_to_insert
 from tests.test_run import _one_object

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from mhandling.generate import line_factory
-from mhandling.order import BEST_MAX
+from mhandling.planning.generate import line_factory
+from mhandling.planning.order import BEST_MAX
 from tests.test_bad_input import run
 
 

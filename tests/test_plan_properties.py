@@ -11,7 +11,8 @@ For each factory, with ``sipp`` and ``paper`` and both timings (issue 13):
 
 Shapes: the arbitrary random domains of :func:`tests.conftest.random_domain` (tables of
 capacity 1 to 3, robots of capacity 1 or 2, random reachability), line factories
-(:func:`mhandling.generate.line_factory`) with arms and mobile robots, with conveyors, crowded
+(:func:`mhandling.planning.generate.line_factory`) with arms and mobile robots, with conveyors,
+crowded
 (many objects, one grasp), and line factories in which some objects start in a robot's hand.
 :data:`CASES` factories in the default run, :data:`SLOW_CASES` more marked slow.
 """
@@ -23,13 +24,13 @@ import random
 
 import pytest
 
-from mhandling.cpsat import plan_cpsat
-from mhandling.domain import Domain
-from mhandling.generate import line_factory
-from mhandling.order import BEST_MAX, better, plan_ordered
-from mhandling.plan import Plan
-from mhandling.planner import PLANNERS, plan_domain
-from mhandling.validate import validate_plan
+from mhandling.planning.cpsat import plan_cpsat
+from mhandling.planning.domain import Domain
+from mhandling.planning.generate import line_factory
+from mhandling.planning.order import BEST_MAX, better, plan_ordered
+from mhandling.planning.planner import PLANNERS, plan_domain
+from mhandling.plans.plan import Plan
+from mhandling.plans.validate import validate_plan
 from tests.conftest import random_domain
 
 CASES = 200  #: factories of the default run (each planned 4 to 14 times)

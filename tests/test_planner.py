@@ -8,17 +8,17 @@ import itertools
 
 import pytest
 
-from mhandling.domain import Arc, Domain, EndEffector, ObjectSpec, State, Workspace
 from mhandling.errors import PlanningError
-from mhandling.generate import line_factory
-from mhandling.graph import SearchGraph
-from mhandling.inputs import load_input
-from mhandling.plan import Status, Step
-from mhandling.planner import plan_domain, shift_late
-from mhandling.resources import bundled_scenarios
-from mhandling.search import paper_search, sipp_search
-from mhandling.timeline import INF, Hold, build_timelines
-from mhandling.validate import validate_plan
+from mhandling.io.inputs import load_input
+from mhandling.io.resources import bundled_scenarios
+from mhandling.planning.domain import Arc, Domain, EndEffector, ObjectSpec, State, Workspace
+from mhandling.planning.generate import line_factory
+from mhandling.planning.graph import SearchGraph
+from mhandling.planning.planner import plan_domain, shift_late
+from mhandling.planning.search import paper_search, sipp_search
+from mhandling.planning.timeline import INF, Hold, build_timelines
+from mhandling.plans.plan import Status, Step
+from mhandling.plans.validate import validate_plan
 from tests.conftest import random_domain
 
 SCENARIOS = sorted(bundled_scenarios())
@@ -121,7 +121,7 @@ def test_second_mobile_robot_shortens_the_makespan() -> None:
 def test_kr_never_works_on_two_cylinders_at_once() -> None:
     domain = load_input("two_arms_two_mobiles").domain
     plan = plan_domain(domain)
-    from mhandling.plan import holds_of
+    from mhandling.plans.plan import holds_of
 
     holds = [
         h for o in plan.planned for h in holds_of("table_left", o.name, o.steps) if h.ee == "KR"
@@ -152,7 +152,7 @@ def test_sipp_is_never_later_than_the_paper_search(seed: int) -> None:
     domain = random_domain(seed, n_objects=4)
     plan = plan_domain(domain, "sipp", timing="early")
     timelines = build_timelines(domain.end_effectors, domain.travel_time)
-    from mhandling.plan import holds_of
+    from mhandling.plans.plan import holds_of
 
     for op in plan.objects[:-1]:
         obj = domain.object(op.name)

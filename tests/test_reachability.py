@@ -14,11 +14,11 @@ import pytest
 import yaml
 
 from mhandling.errors import ScenarioError
-from mhandling.resources import bundled_scenarios
-from mhandling.scenario import load_scenario, scenario_from_dict
-from mhandling.sim import names
-from mhandling.sim.reachability import check_workspaces, require_reachable
-from mhandling.sim.scene import build_scene
+from mhandling.io.resources import bundled_scenarios
+from mhandling.io.scenario import load_scenario, scenario_from_dict
+from mhandling.sim.kinematics.reachability import check_workspaces, require_reachable
+from mhandling.sim.scene import names
+from mhandling.sim.scene.builder import build_scene
 
 SCENARIOS = sorted(bundled_scenarios())
 
@@ -82,7 +82,7 @@ def test_reach_cli_prints_a_cuboid_for_a_scenario_arm(
 ) -> None:
     import sys
 
-    from mhandling.cli import main
+    from mhandling.cli.app import main
 
     monkeypatch.setattr(
         sys, "argv", ["mhandling", "reach", "dual_arm_table:left_arm", "--samples", "300"]

@@ -1,4 +1,5 @@
-"""Injected failures and replanning during execution (Algorithm 2; mhandling.sim.execute)."""
+"""Injected failures and replanning during execution (Algorithm 2;
+mhandling.sim.execution.executor)."""
 
 from __future__ import annotations
 
@@ -12,21 +13,21 @@ import pytest
 import yaml
 from rich.console import Console
 
-from mhandling.env_errors import EnvConfigError
-from mhandling.gym_env import HandlingEnv
-from mhandling.inputs import load_input
-from mhandling.plan import ActionType, Plan, Step
-from mhandling.resources import bundled_scenarios
-from mhandling.scenario import Scenario, scenario_from_dict
-from mhandling.sim.cartesian import plan_with_kinematics
-from mhandling.sim.execute import (
+from mhandling.envs.errors import EnvConfigError
+from mhandling.envs.handling import HandlingEnv
+from mhandling.io.inputs import load_input
+from mhandling.io.resources import bundled_scenarios
+from mhandling.io.scenario import Scenario, scenario_from_dict
+from mhandling.pipeline import run_command
+from mhandling.plans.plan import ActionType, Plan, Step
+from mhandling.sim.execution.executor import (
     POS_TOLERANCE,
     ExecutionError,
     Executor,
     RunReport,
     execute_kinematic,
 )
-from mhandling.sim.failures import (
+from mhandling.sim.execution.failures import (
     FailureInjector,
     FailureRule,
     FailureRuleError,
@@ -35,8 +36,8 @@ from mhandling.sim.failures import (
     check_rules,
     parse_rule,
 )
-from mhandling.sim.run import run_command
-from mhandling.sim.scene import Scene
+from mhandling.sim.grasp.cartesian import plan_with_kinematics
+from mhandling.sim.scene.builder import Scene
 from tests.test_bad_input import expect_error
 
 

@@ -1,4 +1,4 @@
-"""Runs of scenarios: videos (mhandling.sim.video) and reports (mhandling.sim.run)."""
+"""Runs of scenarios: videos (mhandling.sim.video) and reports (mhandling.pipeline)."""
 
 from __future__ import annotations
 
@@ -13,19 +13,19 @@ import pytest
 import yaml
 from rich.console import Console
 
+from mhandling import pipeline as run_module
 from mhandling.errors import MhandlingError
-from mhandling.resources import bundled_scenarios
-from mhandling.scenario import Scenario, load_scenario, scenario_from_dict
-from mhandling.sim import execute
-from mhandling.sim import run as run_module
-from mhandling.sim.cartesian import plan_with_kinematics
-from mhandling.sim.execute import execute_kinematic
-from mhandling.sim.run import (
+from mhandling.io.resources import bundled_scenarios
+from mhandling.io.scenario import Scenario, load_scenario, scenario_from_dict
+from mhandling.pipeline import (
     RUN_FORMAT,
     RunModeError,
     run_command,
     run_scenario,
 )
+from mhandling.sim.execution import executor as execute
+from mhandling.sim.execution.executor import execute_kinematic
+from mhandling.sim.grasp.cartesian import plan_with_kinematics
 from mhandling.sim.video import VideoRecorder, expected_frames
 
 DT = 0.02

@@ -1,4 +1,4 @@
-"""Object types' grasp approaches in scenario files (mhandling.scenario.GraspApproach)."""
+"""Object types' grasp approaches in scenario files (mhandling.io.scenario.GraspApproach)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pytest
 import yaml
 
 from mhandling.errors import ScenarioError
-from mhandling.resources import bundled_scenarios
-from mhandling.scenario import GraspApproach, load_scenario, scenario_from_dict
+from mhandling.io.resources import bundled_scenarios
+from mhandling.io.scenario import GraspApproach, load_scenario, scenario_from_dict
 
 
 def _base() -> dict[str, Any]:
@@ -86,7 +86,7 @@ def test_a_bad_approach_exits_2_with_one_line(
 ) -> None:
     import sys
 
-    from mhandling.cli import main
+    from mhandling.cli.app import main
 
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(_with({"side": {"tilt": 120}})))

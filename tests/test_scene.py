@@ -17,13 +17,13 @@ import numpy as np
 import pytest
 import yaml
 
-from mhandling.cli import main
+from mhandling.cli.app import main
 from mhandling.errors import ScenarioError
-from mhandling.resources import bundled_scenarios
-from mhandling.scenario import load_scenario, scenario_from_dict
-from mhandling.sim import names
-from mhandling.sim.scene import Scene, build_scene, raise_on_warnings
-from mhandling.sim.scene import geom_entity as scene_entity
+from mhandling.io.resources import bundled_scenarios
+from mhandling.io.scenario import load_scenario, scenario_from_dict
+from mhandling.sim.scene import names
+from mhandling.sim.scene.builder import Scene, build_scene, raise_on_warnings
+from mhandling.sim.scene.builder import geom_entity as scene_entity
 
 SCENARIOS = sorted(bundled_scenarios())
 _CACHE: dict[str, Scene] = {}
@@ -201,7 +201,7 @@ def test_render_writes_a_picture_of_each_bundled_factory(
 
 
 def test_a_warning_while_building_is_a_failure() -> None:
-    from mhandling.sim.scene import mujoco_warnings_as_errors
+    from mhandling.sim.scene.builder import mujoco_warnings_as_errors
 
     scenario = load_scenario(bundled_scenarios()["dual_arm_table"])
     spec = mujoco.MjSpec()  # no integrator set: attaching the arm warns of a conflict

@@ -9,13 +9,13 @@ import os
 
 import pytest
 
-import mhandling.planner
-from mhandling.bench import invalid_rows, run_one
+import mhandling.planning.planner
+from mhandling.bench.planning import invalid_rows, run_one
 from mhandling.errors import InvalidPlanError, PlanningError
-from mhandling.generate import line_factory
-from mhandling.planner import plan_domain
-from mhandling.timeline import Hold
-from mhandling.validate import CHECK_ENV, check_plan, checking, validate_plan, violations
+from mhandling.planning.generate import line_factory
+from mhandling.planning.planner import plan_domain
+from mhandling.planning.timeline import Hold
+from mhandling.plans.validate import CHECK_ENV, check_plan, checking, validate_plan, violations
 from tests.test_bad_input import run
 
 
@@ -26,7 +26,7 @@ def forgetful(monkeypatch: pytest.MonkeyPatch) -> None:
     def no_holds(initial_ee: str, name: str, steps: object) -> list[Hold]:
         return []
 
-    monkeypatch.setattr(mhandling.planner, "holds_of", no_holds)
+    monkeypatch.setattr(mhandling.planning.planner, "holds_of", no_holds)
 
 
 def test_the_test_session_checks_every_plan() -> None:

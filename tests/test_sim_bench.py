@@ -1,4 +1,4 @@
-"""Simulation benchmark (mhandling.sim.bench): figures of model scenes and the arm checker."""
+"""Simulation benchmark (mhandling.bench.sim): figures of model scenes and the arm checker."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from rich.console import Console
 
-from mhandling.sim import bench
+from mhandling.bench import sim as bench
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 HOME = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.9, 0.0])

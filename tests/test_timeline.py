@@ -7,8 +7,8 @@ import random
 
 import pytest
 
-from mhandling.domain import EndEffector
-from mhandling.timeline import INF, Hold, Timeline
+from mhandling.planning.domain import EndEffector
+from mhandling.planning.timeline import INF, Hold, Timeline
 
 
 def _travel(a: str | None, b: str) -> float:

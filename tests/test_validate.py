@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from mhandling.domain import (
+from mhandling.planning.domain import (
     Arc,
     Domain,
     EndEffector,
@@ -16,9 +16,9 @@ from mhandling.domain import (
     Workspace,
     load_domain_json,
 )
-from mhandling.plan import ObjectPlan, Plan, Status, Step, load_plan_json, plan_from_json
-from mhandling.planner import plan_domain
-from mhandling.validate import validate_plan
+from mhandling.planning.planner import plan_domain
+from mhandling.plans.plan import ObjectPlan, Plan, Status, Step, load_plan_json, plan_from_json
+from mhandling.plans.validate import validate_plan
 from tests.conftest import EXAMPLES, random_domain
 
 SEEDS = range(40)
@@ -327,7 +327,7 @@ def test_v0_a_robot_that_cannot_travel_back_empty_makes_no_path_certain() -> Non
     """A movable end-effector whose empty travel does not join its workspaces (KL cannot come
     back to the left table) may leave objects that the planner must skip: V0 does not call
     those skips unjustified (found by tests/fuzz), but still does once KL can travel again."""
-    from mhandling.inputs import load_input
+    from mhandling.io.inputs import load_input
 
     domain = load_input("two_arms_two_mobiles").domain
     kl = domain.ee("KL")

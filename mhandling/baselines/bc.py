@@ -1,6 +1,6 @@
 """Behaviour cloning from the expert's demonstrations, into a MaskablePPO policy.
 
-The demonstrations are ``mhandling-demos/1`` folders (:mod:`mhandling.rollout`, written by
+The demonstrations are ``mhandling-demos/1`` folders (:mod:`mhandling.policies.rollout`, written by
 ``mhandling rollout``): observations, actions and the action masks seen before each action.
 The network trained is the policy of an sb3-contrib ``MaskablePPO`` model: its action logits
 are masked as in MaskablePPO (disallowed actions get probability zero) and the loss is the
@@ -36,8 +36,8 @@ class Demonstrations:
 
 def load_demonstrations(folder: str | Path) -> Demonstrations:
     """The decisions of the demonstration folder ``folder``."""
-    from mhandling.env_errors import EnvConfigError
-    from mhandling.rollout import load_episodes
+    from mhandling.envs.errors import EnvConfigError
+    from mhandling.policies.rollout import load_episodes
 
     try:
         episodes = list(load_episodes(folder))

@@ -175,7 +175,7 @@ def compare(
 ) -> list[Row]:
     """Run the comparison (see the module docstring); return its rows."""
     from mhandling.baselines.train import train
-    from mhandling.env_errors import ModeUnavailableError
+    from mhandling.envs.errors import ModeUnavailableError
 
     for algo in algos:
         check_algo(algo)

@@ -33,7 +33,7 @@ from typing import Any, cast
 import yaml
 
 from mhandling.baselines.errors import BaselineConfigError, RunError
-from mhandling.resources import data_dir
+from mhandling.io.resources import data_dir
 
 #: Algorithms that ``mhandling train`` knows, in the order of the comparison.
 ALGOS = ("maskable_ppo", "ppo", "dqn", "bc")

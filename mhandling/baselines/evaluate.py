@@ -10,7 +10,8 @@ Figures (:class:`Evaluation`): the makespan [s] of the episodes that delivered e
 (mean and population standard deviation; ``None`` when none did), the success rate (episodes
 terminated with every object delivered), the invalid-action rate (refused actions over all
 decisions) and decisions per second (policy and environment together, wall time on one core);
-per episode how it ended (``info["end"]`` and ``info.get("failure")``, :mod:`mhandling.gym_env`),
+per episode how it ended (``info["end"]`` and ``info.get("failure")``,
+:mod:`mhandling.envs.handling`),
 from which :attr:`Evaluation.failure` says why no episode finished.
 """
 
@@ -23,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from mhandling import jsonout
 from mhandling.baselines.errors import RunError
+from mhandling.io import jsonout
 
 #: First seed of the evaluation episodes; training seeds must stay below it.
 EVAL_SEED = 1_000_000
@@ -53,9 +54,9 @@ class Evaluation:
 
     @property
     def failure(self) -> str | None:
-        """Why no episode finished, one line (:func:`~mhandling.gym_env.no_episode_finished`);
+        """Why no episode finished, one line (:func:`~mhandling.envs.handling.no_episode_finished`);
         None when one did."""
-        from mhandling.gym_env import no_episode_finished
+        from mhandling.envs.handling import no_episode_finished
 
         if self.success_rate > 0:
             return None
@@ -83,8 +84,8 @@ def evaluate(
     """Run ``policy`` (a name or a saved policy, :func:`~mhandling.baselines.policies.make_policy`)
     for ``episodes`` episodes of ``env_id`` from seed ``EVAL_SEED + seed``."""
     from mhandling.baselines.policies import NAMED_POLICIES, find_saved, make_policy
-    from mhandling.gym_env import episode_end
-    from mhandling.rollout import make_env
+    from mhandling.envs.handling import episode_end
+    from mhandling.policies.rollout import make_env
 
     if episodes < 1:
         raise RunError(f"episodes must be at least 1, got {episodes}")

@@ -2,7 +2,7 @@
 
 :func:`make_policy` turns a name or a folder into ``act(obs) -> action`` for one environment:
 
-* ``expert``: the planner's plan (:class:`mhandling.expert.ExpertPolicy`);
+* ``expert``: the planner's plan (:class:`mhandling.policies.expert.ExpertPolicy`);
 * ``random``: uniform over the allowed actions (the action mask), seeded;
 * ``greedy``: the dispatch rule of :class:`GreedyDispatch`;
 * a training run or saved policy folder (``config.yml`` and ``model.zip``, as written by
@@ -37,7 +37,8 @@ class GreedyDispatch:
 
     At each decision, the candidates are the allowed arcs on a static shortest path of their
     object to its goal (arc duration plus the target's static time to goal equals the source's;
-    :class:`mhandling.graph.SearchGraph`). Among them it starts the arc whose current holder
+    :class:`mhandling.planning.graph.SearchGraph`). Among them it starts the arc whose current
+    holder
     (the end-effector that the object will leave) is the busiest, that is, lies on the
     remaining shortest paths of the most undelivered objects; ties go to the arc after which
     the object leaves that holder soonest (:meth:`SearchGraph.stay_time`), then to queue order.
@@ -51,7 +52,7 @@ class GreedyDispatch:
         self._episode: object = None
 
     def _prepare(self, base: Any) -> None:
-        from mhandling.graph import SearchGraph
+        from mhandling.planning.graph import SearchGraph
 
         tb = base.tables
         domain = base.domain
@@ -173,7 +174,7 @@ def make_policy(spec: str | Path, env: gym.Env[Any, Any], seed: int = 0) -> Act:
     """The action function of policy ``spec`` (a name or a saved policy) in ``env``."""
     name = str(spec)
     if name in ("expert", "random"):
-        from mhandling.rollout import policy_fn
+        from mhandling.policies.rollout import policy_fn
 
         return policy_fn(name, env, seed)
     if name == "greedy":

@@ -90,7 +90,7 @@ def _config_of_run(run: Path) -> BaselineConfig:
 def _make_vec_env(cfg: BaselineConfig, env_id: str, seed: int) -> Any:
     from stable_baselines3.common.env_util import make_vec_env
 
-    from mhandling.rollout import make_env
+    from mhandling.policies.rollout import make_env
 
     return make_vec_env(lambda: make_env(env_id, **cfg.env_kwargs), n_envs=cfg.n_envs, seed=seed)
 
@@ -192,7 +192,7 @@ def train(
     """
     import torch
 
-    from mhandling.rollout import make_env
+    from mhandling.policies.rollout import make_env
 
     check_algo(algo)
     t0 = time.perf_counter()
@@ -324,7 +324,7 @@ def _train_bc(
     cfg: BaselineConfig, env_id: str, run: Path, seed: int, resume: bool, report: Any
 ) -> int:
     from mhandling.baselines.bc import clone, load_demonstrations
-    from mhandling.rollout import write_rollouts
+    from mhandling.policies.rollout import write_rollouts
 
     hp = cfg.hyperparameters
     demos_dir = Path(hp["demos"]) if hp.get("demos") else run / "demos"

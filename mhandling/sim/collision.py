@@ -31,7 +31,7 @@ spare bits, or an
 explicit ``<pair>`` joins geoms the masks cannot silence, :attr:`FocusedModel.needs_filter`
 says so and :meth:`FocusedModel.relevant` sorts the contacts in Python instead.
 
-:class:`mhandling.sim.bench.ArmCollisionChecker` uses the same copy with only a moving set.
+:class:`mhandling.bench.sim.ArmCollisionChecker` uses the same copy with only a moving set.
 """
 
 from __future__ import annotations

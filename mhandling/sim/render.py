@@ -80,7 +80,7 @@ from PIL import Image  # noqa: E402
 
 from mhandling.errors import MhandlingError  # noqa: E402
 
-OVERVIEW_CAMERA = "overview"  #: the camera of generated scenes (see mhandling.sim.names)
+OVERVIEW_CAMERA = "overview"  #: the camera of generated scenes (see mhandling.sim.scene.names)
 VISIBLE_GEOM_GROUPS = (0, 1, 2)  #: geom groups drawn; 3 holds the collision geoms
 WORKSPACE_SITE_GROUP = 5  #: site group of the workspace boxes
 WORKSPACE_ALPHA = 0.25  #: largest opacity of a drawn workspace box

@@ -1,5 +1,5 @@
 """Videos of executed plans: :class:`VideoRecorder`, fed by
-:func:`~mhandling.sim.execute.execute_kinematic` through its ``on_step`` hook.
+:func:`~mhandling.sim.execution.executor.execute_kinematic` through its ``on_step`` hook.
 
 Frames are taken at a fixed rate of simulated time: frame ``k`` shows the state at the first
 control step at or after ``k / fps`` seconds (frame 0: the start), so a run of ``T`` seconds
@@ -48,7 +48,7 @@ class VideoRecorder:
     """Record frames of a scene at ``fps`` frames per simulated second into an MP4 file.
 
     Use it as a context manager and pass it (it is callable as ``recorder(t, data)``) as
-    ``on_step`` of :func:`~mhandling.sim.execute.execute_kinematic`::
+    ``on_step`` of :func:`~mhandling.sim.execution.executor.execute_kinematic`::
 
         with VideoRecorder(scene.model, "run.mp4") as rec:
             execute_kinematic(scene, plan, on_step=rec)

@@ -13,7 +13,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from mhandling.cli import main
+from mhandling.cli.app import main
 
 #: seconds one command may take on one input
 TIME_LIMIT = 10.0

@@ -22,7 +22,7 @@ import yaml
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from mhandling.resources import bundled_scenarios
+from mhandling.io.resources import bundled_scenarios
 from tests.fuzz.contract import assert_contract, run_cli, strict_json
 from tests.fuzz.mutations import HOSTILE, damaged_text, mutated_tree
 

@@ -1,0 +1,197 @@
+"""Execution backends of the handling environments: who says how long a started arc takes.
+
+The environment (:class:`mhandling.envs.handling.HandlingEnv`) decides which arcs start; a
+:class:`Backend` runs them.
+
+* :class:`AbstractBackend` (mode ``abstract``, *timed*): each arc lasts its duration from the
+  domain, known when it starts; no MuJoCo.
+* :class:`KinematicBackend` (mode ``kinematic``, not timed): each started arc is one step of
+  :class:`mhandling.sim.execution.executor.Executor` (its approach moves, then its transfer or
+  loaded
+  move, motions planned with OMPL and run in MuJoCo's kinematic simulation); its end is the
+  executed one, known when the simulation reaches it (:meth:`KinematicBackend.advance`). A
+  step whose motion fails ends at once with the object where it was (``ok`` false). The
+  executor's busy end-effectors (a releasing arm drawing back, a mobile robot giving way)
+  are blocked for new arcs. When nothing runs, the clock jumps to the next event.
+* Failure rules (``failures``, :mod:`mhandling.sim.execution.failures`) are handed to the executor,
+  seeded per episode; one that can never fire in the factory (an unknown end-effector, object
+  or arc) is refused at ``make``.
+* :class:`PhysicsBackend` (mode ``physics``): the same, with the executor's world a
+  :class:`mhandling.sim.worlds.physics.PhysicsWorld` (actuators tracking the trajectories through
+  ``mj_step``, weld grasps, objects resting under gravity).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any, Protocol
+
+from mhandling.envs.decision import Bound
+from mhandling.envs.errors import EnvConfigError, ModeUnavailableError
+
+if TYPE_CHECKING:
+    from mhandling.envs.handling import HandlingEnv
+
+
+#: ``(object index, end [s], ok, why not)`` of an arc that ended
+Ended = tuple[int, float, bool, str]
+
+
+class Backend(Protocol):
+    """Runs the arcs that an environment starts."""
+
+    mode: str
+    timed: bool  #: whether :meth:`start` knows the end time
+
+    def reset(self, bound: Bound, seed: int) -> None:
+        """A new episode on factory ``bound``; ``seed`` seeds every random draw of the run."""
+
+    def start(self, action: int, now: float) -> float:
+        """Start arc action ``action`` at ``now`` [s]; return the time [s] it ends (``inf``
+        when not known before it ends)."""
+
+    def blocked(self) -> set[int]:
+        """End-effector indices busy in the backend beyond the decision rules."""
+
+    def advance(self, until: float) -> tuple[float, list[Ended]]:
+        """Run until a started arc ends or ``until`` [s]; the time reached and what ended
+        (untimed backends only)."""
+
+    def checker(self) -> Any:
+        """An arc checker for the planner (:func:`mhandling.planning.planner.plan_domain`), or
+        None."""
+
+    def close(self) -> None:
+        """Release what the backend holds (simulations, viewers)."""
+
+
+class AbstractBackend:
+    """Durations are the arcs' estimates: the fast mode for learning."""
+
+    mode = "abstract"
+    timed = True
+
+    def __init__(self) -> None:
+        self._duration: list[float] = []
+
+    def reset(self, bound: Bound, seed: int) -> None:
+        self._duration = bound.duration.tolist()
+
+    def start(self, action: int, now: float) -> float:
+        return now + self._duration[action]
+
+    def blocked(self) -> set[int]:
+        return set()
+
+    def advance(self, until: float) -> tuple[float, list[Ended]]:
+        raise NotImplementedError("a timed backend knows its ends at start")
+
+    def checker(self) -> Any:
+        return None
+
+    def close(self) -> None:
+        pass
+
+
+class KinematicBackend:
+    """Arcs executed one by one in MuJoCo by :class:`mhandling.sim.execution.executor.Executor`.
+
+    Args:
+        env: The environment (its scenario gives the scene, built once).
+        dt: Control step of the executor [s].
+    """
+
+    mode = "kinematic"
+    timed = False
+
+    def __init__(self, env: HandlingEnv, dt: float = 0.02) -> None:
+        from mhandling.sim.scene.builder import build_scene
+
+        if env.scenario is None:
+            raise ModeUnavailableError(
+                f"mode {self.mode!r} needs a scenario with a scene; {env.source} has none"
+            )
+        from mhandling.sim.execution.failures import FailureSpecError, check_rules, parse_rule
+        from mhandling.sim.grasp.cartesian import domain_of
+
+        self.env = env
+        self.dt = dt
+        try:
+            self.rules = tuple(parse_rule(text) for text in env.failures)
+            check_rules(self.rules, domain_of(env.scenario))
+        except FailureSpecError as exc:
+            raise EnvConfigError(f"failures: {exc}") from exc
+        self.scene = build_scene(env.scenario)
+        self.executor: Any = None
+        self._checker: Any = None
+        tb = env.tables
+        self._ees = [{int(tb.act_src_ee[k]), int(tb.act_tgt_ee[k])} for k in range(tb.en.n_arcs)]
+
+    def reset(self, bound: Bound, seed: int) -> None:
+        from mhandling.sim.execution.executor import Executor
+
+        self.executor = Executor(
+            self.scene, dt=self.dt, seed=seed, replan=False, failures=self.rules, world=self.world()
+        )
+
+    def world(self) -> Any:
+        """The executor's world (None: the kinematic one)."""
+        return None
+
+    def start(self, action: int, now: float) -> float:
+        from mhandling.plans.plan import Step
+
+        tb = self.env.tables
+        i, source, target = tb.en.arcs[action]
+        duration = float(self.env.core.bound.duration[action])  # type: ignore[union-attr]
+        self.executor.start_step(tb.en.objects[i], Step(source, target, now, now + duration))
+        return math.inf
+
+    def blocked(self) -> set[int]:
+        index = self.env.tables.ee_index
+        return {index[ee] for ee in self.executor.busy() if ee in index}
+
+    def action_blocked(self, action: int, busy: set[int]) -> bool:
+        return bool(self._ees[action] & busy)
+
+    def advance(self, until: float) -> tuple[float, list[Ended]]:
+        ex = self.executor
+        index = {name: i for i, name in enumerate(self.env.tables.en.objects)}
+        # an end-effector busy outside the arcs (a releasing arm drawing back, a robot giving
+        # way) frees at the end of its action: the clock stops there, for the masks change
+        frees = [ex.busy_until(e) for e in ex.busy()]
+        until = min([until, *(f for f in frees if f > ex.t)])
+        done = ex.run_until_step_done(until)  # nothing running: the clock goes to ``until``
+        return ex.t, [(index[d.object], float(d.step.end), d.ok, d.failure) for d in done]
+
+    def checker(self) -> Any:
+        if self._checker is None:
+            from mhandling.sim.grasp.cartesian import make_checker
+
+            self._checker = make_checker(self.scene)
+        return self._checker
+
+    def close(self) -> None:
+        self.executor = None
+
+
+class PhysicsBackend(KinematicBackend):
+    """Arcs executed one by one by the executor in MuJoCo's dynamics."""
+
+    mode = "physics"
+
+    def world(self) -> Any:
+        from mhandling.sim.worlds.physics import PhysicsWorld
+
+        return PhysicsWorld(self.scene)
+
+
+def make_backend(mode: str, env: HandlingEnv) -> Backend:
+    """The backend of ``mode``; raise :class:`ModeUnavailableError` for one not available."""
+    if mode == "abstract":
+        return AbstractBackend()
+    if mode == "kinematic":
+        return KinematicBackend(env)
+    if mode == "physics":
+        return PhysicsBackend(env)
+    raise ModeUnavailableError(f"mode {mode!r} is not available")

@@ -1,0 +1,596 @@
+"""Plan and execute a scenario in one go: :func:`run_scenario` and the ``mhandling run`` command.
+
+:func:`run_scenario` plans with :func:`~mhandling.sim.grasp.cartesian.plan_with_kinematics`,
+executes
+the plan with an :class:`~mhandling.sim.execution.executor.Executor` in the kinematic world or the
+physics
+world (:class:`~mhandling.sim.worlds.physics.PhysicsWorld`; ``mode``) (optionally recording a video
+with :class:`~mhandling.sim.video.VideoRecorder`) and returns the run report as a JSON-ready
+dict (format :data:`RUN_FORMAT`):
+
+* ``plan``: the plan (``Plan.to_json``); ``planned_makespan``, ``executed_makespan`` [s];
+  ``dispatch``: how the commands were started (``commands`` or ``dependencies``).
+* ``delivered``, ``undelivered``: object names, in plan order; ``skipped``: the objects the
+  planner skipped (they are in neither list: they were never executed).
+* ``objects``: per planned object, ``delivered``, its final ``pose`` (``position`` [m],
+  ``quaternion`` ``(w, x, y, z)``), ``position_error`` [m], ``orientation_error`` [rad],
+  ``delivered_at`` [s] or null, and ``failure``.
+* ``timeline``: ``end_effectors``: per end-effector, the ``planned`` and ``executed``
+  occupation intervals ``{object, start, end}`` [s] (``end`` null: held to the end, an
+  object's goal holder); ``actions``: every action executed or skipped, in the order it
+  started: what it is, its planned ``planned_start`` and ``planned_end`` (in the time of the
+  plan it came from: after a replan, from the replan's time) and its ``executed_start`` and
+  ``executed_end``, and whether it was ``skipped``; ``parking``: the moves of idle mobile
+  robots out of the way; ``events``: every progress line of the executor with its time.
+* ``replans``: each replanning after a failed motion (``t``, ``kind`` local or global,
+  ``object``, ``cause``, ``ok``, ``objects``, ``makespan`` of the new plan from ``t``);
+  ``failures``: the injected failure rules.
+* ``collisions``, ``removed_arcs`` (per object, the arcs the kinematic check rejected),
+  ``steps`` and ``dt``, ``video`` (the MP4 path or null).
+* ``physics``: null in the kinematic mode; in the physics mode the figures of
+  :meth:`~mhandling.sim.worlds.physics.PhysicsWorld.summary` (largest tracking errors, largest
+  release jump, settling time).
+
+Both modes report the same fields and check delivery with the same tolerances; ``mode``
+names the one run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from mhandling.errors import MhandlingError, PlanningError
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from mhandling.io.scenario import Scenario
+    from mhandling.planning.domain import Arc
+    from mhandling.plans.plan import Plan
+    from mhandling.sim.execution.executor import ExecutedAction, Interval, RunReport
+    from mhandling.sim.execution.failures import FailureRule
+    from mhandling.sim.scene.builder import Scene
+
+#: format tag of the run report
+RUN_FORMAT = "mhandling-run/1"
+#: the execution modes: joints set along their trajectories (the paper's kinematic simulation),
+#: or actuators and MuJoCo's dynamics (:mod:`mhandling.sim.worlds.physics`)
+MODES = ("kinematic", "physics")
+#: control step of the execution [s] (the physics mode steps MuJoCo in substeps of the model's
+#: timestep within it)
+DT = 0.02
+#: collisions listed by ``mhandling run`` (the report has them all)
+LISTED = 10
+
+
+class UndeliverableError(PlanningError):
+    """Objects that no kinematically feasible path takes to their goal: a run would leave
+    them where they are, so none is started."""
+
+    def __init__(self, source: str, plan: Plan, rejections: list[Any]) -> None:
+        parts = []
+        for op in plan.skipped:
+            rejected = [r for r in rejections if r.obj == op.name]
+            why = "; ".join(
+                f"{r.arc[0]} -> {r.arc[1]}: {r.conversion.reason}" for r in rejected[:3]
+            )
+            more = f" (and {len(rejected) - 3} more)" if len(rejected) > 3 else ""
+            parts.append(
+                f"object {op.name!r} cannot be delivered: {op.reason}"
+                + (f"; rejected arcs: {why}{more}" if rejected else "")
+            )
+        super().__init__(f"{source}: " + " | ".join(parts))
+
+
+class RunModeError(MhandlingError):
+    """An execution mode that cannot be run."""
+
+
+def check_mode(mode: str) -> None:
+    """Raise :class:`RunModeError` unless ``mode`` can be run."""
+    if mode not in MODES:
+        raise RunModeError(f"unknown mode {mode!r}; choose one of {', '.join(MODES)}")
+
+
+def check_dispatch(dispatch: str) -> None:
+    """Raise :class:`RunModeError` unless ``dispatch`` is a way of starting commands."""
+    from mhandling.sim.execution.executor import DISPATCH
+
+    if dispatch not in DISPATCH:
+        raise RunModeError(f"unknown dispatch {dispatch!r}; choose one of {', '.join(DISPATCH)}")
+
+
+def run_scenario(
+    scenario: Scenario,
+    *,
+    mode: str = "kinematic",
+    video: str | Path | None = None,
+    progress: Callable[[float, str], None] | None = None,
+    fps: float | None = None,
+    width: int | None = None,
+    height: int | None = None,
+    seed: int = 0,
+    failures: tuple[FailureRule, ...] = (),
+    dispatch: str = "commands",
+) -> dict[str, Any]:
+    """Plan ``scenario`` with the kinematic check, execute it and return the run report.
+
+    Args:
+        scenario: The scenario.
+        mode: ``"kinematic"`` or ``"physics"``.
+        video: Where to write an MP4 of the run, or None.
+        progress: Called as ``progress(t, text)`` by the executor (an action starts or is
+            skipped, a robot gives way, a collision).
+        fps, width, height: Video settings (default those of :mod:`mhandling.sim.video`).
+        seed: Seed of the motion planners and of the injected failures.
+        failures: Failures to inject (each triggers replanning).
+        dispatch: How commands start: ``"commands"`` (the paper's rule) or
+            ``"dependencies"`` (see :class:`~mhandling.sim.execution.executor.Executor`).
+
+    Returns:
+        The report (see the module docstring); ``json.dumps`` takes it as it is.
+
+    Raises:
+        RunModeError: ``mode`` is not one of :data:`MODES`.
+        FailureRuleError: A failure rule that can never fire in the scenario.
+        OutputError: A plan that its JSON cannot hold (times beyond the microsecond).
+    """
+    check_mode(mode)
+    check_dispatch(dispatch)
+    from mhandling.plans.validate import checked_json
+    from mhandling.sim.execution.failures import check_rules
+    from mhandling.sim.grasp.cartesian import domain_of
+
+    domain = domain_of(scenario)
+    check_rules(failures, domain)
+    from mhandling.sim.render import ensure_gl
+
+    ensure_gl()
+    from mhandling.sim.grasp.cartesian import plan_with_kinematics
+
+    planned = plan_with_kinematics(scenario)
+    plan, _, removed = planned
+    checked_json(plan, domain, scenario.source, {o: [a.key for a in r] for o, r in removed.items()})
+    return _execute(
+        scenario,
+        planned,
+        mode,
+        video,
+        progress,
+        fps=fps,
+        width=width,
+        height=height,
+        seed=seed,
+        failures=failures,
+        dispatch=dispatch,
+    )
+
+
+def _execute(
+    scenario: Scenario,
+    planned: tuple[Plan, Scene, dict[str, list[Arc]]],
+    mode: str,
+    video: str | Path | None,
+    progress: Callable[[float, str], None] | None,
+    *,
+    fps: float | None,
+    width: int | None,
+    height: int | None,
+    seed: int,
+    failures: tuple[FailureRule, ...] = (),
+    dispatch: str = "commands",
+) -> dict[str, Any]:
+    """The second half of :func:`run_scenario`, from the output of ``plan_with_kinematics``."""
+    from mhandling.sim import video as video_mod
+    from mhandling.sim.execution.executor import Executor
+    from mhandling.sim.worlds.physics import PhysicsWorld
+
+    plan, scene, removed = planned
+    events: list[tuple[float, str]] = []
+
+    def on_progress(t: float, text: str) -> None:
+        events.append((t, text))
+        if progress is not None:
+            progress(t, text)
+
+    world = PhysicsWorld(scene) if mode == "physics" else None
+
+    def execute(on_step: Callable[[float, Any], None] | None) -> RunReport:
+        ex = Executor(
+            scene,
+            dt=DT,
+            seed=seed,
+            world=world,
+            failures=failures,
+            progress=on_progress,
+            on_step=on_step,
+            dispatch=dispatch,
+        )
+        return ex.execute(plan)
+
+    if video is None:
+        report = execute(None)
+    else:
+        with video_mod.VideoRecorder(
+            scene.model,
+            video,
+            fps=fps or video_mod.FPS,
+            width=width or video_mod.WIDTH,
+            height=height or video_mod.HEIGHT,
+        ) as rec:
+            report = execute(rec)
+    out: dict[str, Any] = {
+        "format": RUN_FORMAT,
+        "scenario": scenario.name,
+        "mode": mode,
+        "dispatch": dispatch,
+        "planned_makespan": _num(plan.makespan),
+        "executed_makespan": _num(report.executed_makespan),
+        "delivered": list(report.delivered),
+        "undelivered": list(report.undelivered),
+        "skipped": [o.name for o in plan.skipped],
+        "objects": {
+            name: {
+                "delivered": r.delivered,
+                "pose": {"position": list(r.pose.position), "quaternion": list(r.pose.quaternion)},
+                "position_error": _num(r.position_error),
+                "orientation_error": _num(r.orientation_error),
+                "delivered_at": None if r.delivered_at is None else _num(r.delivered_at),
+                "failure": r.failure,
+            }
+            for name, r in report.objects.items()
+        },
+        "timeline": {
+            "end_effectors": {
+                ee: {
+                    "planned": _intervals(report.planned_occupation.get(ee, ())),
+                    "executed": _intervals(report.executed_occupation.get(ee, ())),
+                }
+                for ee in report.planned_occupation
+            },
+            "actions": [_action(x) for x in report.actions],
+            "parking": [
+                {
+                    "ee": m.ee,
+                    "for": m.for_ee,
+                    "start": _num(m.start),
+                    "end": _num(m.end),
+                    "from": [_num(v) for v in m.start_pose],
+                    "to": [_num(v) for v in m.pose],
+                }
+                for m in report.parking
+            ],
+            "events": [{"t": _num(t), "text": text} for t, text in events],
+        },
+        "replans": [
+            {
+                "t": _num(r.t),
+                "kind": r.kind,
+                "object": r.object,
+                "cause": r.cause,
+                "ok": r.ok,
+                "objects": list(r.objects),
+                "makespan": _num(r.makespan),
+            }
+            for r in report.replans
+        ],
+        "failures": [str(f) for f in failures],
+        "collisions": list(report.collisions),
+        "removed_arcs": {o: [str(a) for a in arcs] for o, arcs in removed.items() if arcs},
+        "steps": report.steps,
+        "dt": DT,
+        "video": None if video is None else str(video),
+        "physics": None if world is None else {k: _num(v) for k, v in world.summary().items()},
+        "plan": plan.to_json(),
+    }
+    return out
+
+
+def _num(v: float) -> float | None:
+    """A JSON number (to the microsecond), null for a non-finite one."""
+    return round(float(v), 6) if math.isfinite(v) else None
+
+
+def _intervals(holds: tuple[Interval, ...]) -> list[dict[str, Any]]:
+    return [{"object": o, "start": _num(s), "end": _num(e)} for o, s, e in holds]
+
+
+def _action(x: ExecutedAction) -> dict[str, Any]:
+    row = x.action.to_json()
+    row["planned_start"], row["planned_end"] = row.pop("start"), row.pop("end")
+    row.update(executed_start=_num(x.start), executed_end=_num(x.end), skipped=x.skipped)
+    return row
+
+
+# --------------------------------------------------------------------------- command line
+
+
+def run_command(
+    input: str,
+    mode: str,
+    video: Path | None,
+    json_out: Path | None,
+    console: Console,
+    *,
+    failures: tuple[FailureRule, ...] = (),
+    seed: int = 0,
+    dispatch: str = "commands",
+) -> int:
+    """``mhandling run``: plan and execute INPUT, print progress and a summary (with the first
+    :data:`LISTED` collisions), write the JSON report and the video. Returns 0 when every
+    object is delivered without a collision, 1 otherwise.
+
+    Raises:
+        MhandlingError: Bad input (a failure rule that can never fire among it), an unknown or
+            unavailable mode, an unwritable file, a plan that its JSON cannot hold.
+    """
+    from rich.markup import escape
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+    from rich.table import Table
+    from rich.text import Text
+
+    from mhandling.io.inputs import load_input
+
+    check_mode(mode)
+    check_dispatch(dispatch)
+    loaded = load_input(input)
+    if loaded.scenario is None:
+        raise PlanningError(
+            f"{input}: a run needs a scenario (a bundled name or a YAML file), "
+            "not a database or domain JSON, which hold no geometry"
+        )
+    scenario = loaded.scenario
+    from mhandling.plans.validate import checked_json
+    from mhandling.sim.execution.failures import check_rules
+
+    check_rules(failures, loaded.domain)
+    if video is not None:
+        _check_writable(video)
+    if json_out is not None:
+        _check_writable(json_out)
+    started = time.perf_counter()
+    from mhandling.sim.render import ensure_gl
+
+    ensure_gl()
+    from mhandling.sim.grasp.cartesian import make_checker, plan_with_kinematics
+    from mhandling.sim.scene.builder import build_scene
+
+    with console.status(f"{scenario.name}: planning with the kinematic check"):
+        scene = build_scene(scenario)
+        checker = make_checker(scene)
+        planned = plan_with_kinematics(scenario, scene=scene, checker=checker)
+    plan = planned[0]
+    if plan.skipped:
+        raise UndeliverableError(scenario.source, plan, checker.rejections)
+    rejected: dict[str, list[Any]] = {}
+    for r in checker.rejections:
+        rejected.setdefault(r.obj, []).append(r.arc)
+    checked_json(plan, loaded.domain, loaded.source, rejected)  # the plan of the report
+    total = sum(len(c.actions) for c in plan.commands)
+    console.print(
+        f"{scenario.name}: planned {len(plan.planned)} object(s), skipped {len(plan.skipped)}, "
+        f"{len(plan.commands)} commands, {total} actions, planned makespan "
+        f"{plan.makespan:.2f} s ({time.perf_counter() - started:.1f} s)",
+        highlight=False,
+    )
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("t = {task.fields[sim]:7.2f} s  {task.fields[last]}"),
+        console=console,
+        transient=False,
+    ) as bar:
+        task = bar.add_task("executing", total=total, sim=0.0, last="")
+
+        def progress(t: float, text: str) -> None:
+            verb = text.split(" ", 1)[0]
+            advance = 1 if verb in ("start", "skip") else 0
+            bar.update(task, advance=advance, sim=t, last=text[:60])
+            if verb in ("collision", "park", "skip", "fail", "local", "global"):
+                bar.console.print(f"{t:7.2f} s  {text}", highlight=False, markup=False)
+
+        report = _execute(
+            scenario,
+            planned,
+            mode,
+            video,
+            progress,
+            fps=None,
+            width=None,
+            height=None,
+            seed=seed,
+            failures=failures,
+            dispatch=dispatch,
+        )
+        bar.update(task, completed=total, description="done")
+    seconds = time.perf_counter() - started
+
+    table = Table(
+        title=f"{scenario.name}: {mode} run, executed makespan "
+        f"{report['executed_makespan']:.2f} s (planned {report['planned_makespan']:.2f} s)"
+    )
+    for col in ("object", "delivered", "at [s]", "error [mm]", "error [deg]", "failure"):
+        table.add_column(escape(col))
+    for name, r in report["objects"].items():
+        at = "-" if r["delivered_at"] is None else f"{r['delivered_at']:.2f}"
+        table.add_row(
+            name,
+            "yes" if r["delivered"] else "[red]no[/red]",
+            at,
+            f"{1000 * (r['position_error'] or 0.0):.1f}",
+            f"{math.degrees(r['orientation_error'] or 0.0):.1f}",
+            Text(r["failure"]),
+        )
+    for name in report["skipped"]:
+        table.add_row(name, "[red]no[/red]", "-", "-", "-", "skipped by the planner")
+    console.print(table)
+    console.print(
+        f"delivered {len(report['delivered'])}, undelivered {len(report['undelivered'])}, "
+        f"skipped {len(report['skipped'])}; {len(report['collisions'])} collision(s), "
+        f"{len(report['timeline']['parking'])} parking move(s), "
+        f"{len(report['replans'])} replan(s); "
+        f"{report['steps']} control steps in {seconds:.1f} s",
+        highlight=False,
+    )
+    collisions = report["collisions"]
+    for line in collisions[:LISTED]:
+        console.print(f"collision {line}", highlight=False, markup=False)
+    if len(collisions) > LISTED:
+        console.print(f"and {len(collisions) - LISTED} more collision(s)", highlight=False)
+    if video is not None:
+        console.print(f"video -> {video}", highlight=False)
+    if json_out is not None:
+        from mhandling.io import jsonout
+
+        text = jsonout.dumps(report, str(json_out))
+        try:
+            json_out.write_text(text)
+        except OSError as exc:
+            raise PlanningError(f"{json_out}: cannot write ({exc.strerror})") from None
+        console.print(f"report -> {json_out}", highlight=False)
+    ok = not report["undelivered"] and not report["skipped"] and not collisions
+    return 0 if ok else 1
+
+
+def _check_writable(path: Path) -> None:
+    """Fail before a long run when ``path``'s folder cannot be made."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PlanningError(f"{path}: cannot write ({exc.strerror})") from None
+
+
+# --------------------------------------------------------------------------- benchmark
+
+
+def bench_runs(
+    scenarios: Mapping[str, Scenario],
+    modes: tuple[str, ...] = MODES,
+    *,
+    seed: int = 0,
+    console: Console | None = None,
+) -> list[dict[str, Any]]:
+    """Time whole runs: per scenario, plan once with the kinematic check, then execute the
+    plan in each mode; prints a table and returns its rows.
+
+    Each row: ``scenario``, ``mode``, ``planning`` (wall time of the planning [s], shared by
+    the modes), ``wall`` (execution wall time [s], one core),
+    ``simulated`` (simulated time of the run, its control steps times :data:`DT` [s]),
+    ``ratio`` (simulated / wall), ``executed_makespan`` [s], ``delivered`` and ``objects``
+    (counts; objects the planner skipped are among the objects) and ``collisions``. The
+    issue's target: the kinematic run of ``two_arms_two_mobiles`` at least 10 times faster
+    than real time.
+    """
+    from rich.console import Console as RichConsole
+    from rich.table import Table
+
+    from mhandling.sim.grasp.cartesian import plan_with_kinematics
+    from mhandling.sim.render import ensure_gl
+
+    ensure_gl()
+    rows: list[dict[str, Any]] = []
+    for name, scenario in scenarios.items():
+        started = time.perf_counter()
+        planned = plan_with_kinematics(scenario)
+        planning = time.perf_counter() - started
+        for mode in modes:
+            check_mode(mode)
+            started = time.perf_counter()
+            report = _execute(
+                scenario, planned, mode, None, None, fps=None, width=None, height=None, seed=seed
+            )
+            wall = time.perf_counter() - started
+            simulated = report["steps"] * report["dt"]
+            rows.append(
+                {
+                    "scenario": name,
+                    "mode": mode,
+                    "planning": planning,
+                    "wall": wall,
+                    "simulated": simulated,
+                    "ratio": simulated / wall if wall > 0 else math.inf,
+                    "executed_makespan": report["executed_makespan"],
+                    "delivered": len(report["delivered"]),
+                    "objects": sum(len(report[k]) for k in ("delivered", "undelivered", "skipped")),
+                    "collisions": len(report["collisions"]),
+                }
+            )
+    table = Table(title="Whole runs, one core: planning, then execution (wall and simulated)")
+    table.add_column("scenario", no_wrap=True)
+    table.add_column("mode", no_wrap=True)
+    for col in ("plan [s]", "run [s]", "sim [s]", "sim/run", "done", "coll."):
+        table.add_column(col, justify="right", no_wrap=True)
+    for r in rows:
+        table.add_row(
+            r["scenario"],
+            r["mode"],
+            f"{r['planning']:.1f}",
+            f"{r['wall']:.1f}",
+            f"{r['simulated']:.1f}",
+            f"{r['ratio']:.1f}",
+            f"{r['delivered']}/{r['objects']}",
+            str(r["collisions"]),
+        )
+    (console or RichConsole()).print(table)
+    return rows
+
+
+def bench_dispatch(
+    scenarios: Mapping[str, Scenario],
+    *,
+    mode: str = "kinematic",
+    seed: int = 0,
+    console: Console | None = None,
+) -> list[dict[str, Any]]:
+    """Executed makespans of the two ways of starting commands: per scenario, plan once with
+    the kinematic check, execute the plan with ``dispatch="commands"`` (the paper's rule) and
+    with ``"dependencies"``; print a table and return its rows (``scenario``, ``planned`` [s],
+    and per dispatch its ``executed`` makespan [s], ``delivered`` count and ``collisions``)."""
+    from rich.console import Console as RichConsole
+    from rich.table import Table
+
+    from mhandling.sim.execution.executor import DISPATCH
+    from mhandling.sim.grasp.cartesian import plan_with_kinematics
+    from mhandling.sim.render import ensure_gl
+
+    check_mode(mode)
+    ensure_gl()
+    rows: list[dict[str, Any]] = []
+    for name, scenario in scenarios.items():
+        planned = plan_with_kinematics(scenario)
+        row: dict[str, Any] = {"scenario": name, "planned": planned[0].makespan}
+        for dispatch in DISPATCH:
+            report = _execute(
+                scenario, planned, mode, None, None, fps=None, width=None, height=None,
+                seed=seed, dispatch=dispatch,
+            )  # fmt: skip
+            row[dispatch] = {
+                "executed": report["executed_makespan"],
+                "delivered": len(report["delivered"]),
+                "objects": len(report["delivered"]) + len(report["undelivered"]),
+                "collisions": len(report["collisions"]),
+            }
+        rows.append(row)
+    table = Table(title=f"Executed makespan \\[s] by dispatch ({mode} mode)")
+    table.add_column("scenario", no_wrap=True)
+    table.add_column("planned", justify="right")
+    for dispatch in DISPATCH:
+        table.add_column(dispatch, justify="right")
+    table.add_column("ratio", justify="right")
+    for r in rows:
+        cells = [r["scenario"], f"{r['planned']:.1f}"]
+        for dispatch in DISPATCH:
+            d = r[dispatch]
+            extra = "" if d["delivered"] == d["objects"] else f" ({d['delivered']}/{d['objects']})"
+            extra += f" [red]{d['collisions']} coll.[/red]" if d["collisions"] else ""
+            cells.append(f"{d['executed']:.1f}{extra}")
+        a, b = (r[d]["executed"] for d in DISPATCH)
+        cells.append(f"{b / a:.2f}" if a > 0 else "-")
+        table.add_row(*cells)
+    (console or RichConsole()).print(table)
+    return rows

@@ -1,0 +1,110 @@
+"""One entry point for every planner and queue order, with the plan's lower bound and gap.
+
+:func:`solve` plans with ``sipp`` or ``paper`` in the queue order given by ``order``
+(:mod:`mhandling.planning.order`) or with ``cpsat`` (:mod:`mhandling.planning.cpsat`), and writes
+into the plan's
+``extra`` (so into its JSON) ``lower_bound`` [s], ``lower_bound_source`` and ``gap`` (the plan's
+makespan over the bound, minus one). The bound is the best one known: the combinatorial bound of
+:mod:`mhandling.planning.bounds`, or CP-SAT's own bound when the plan comes from CP-SAT with
+durations it
+did not round (a bound over the plans of its model: simple paths, one visit per end-effector).
+"""
+
+from __future__ import annotations
+
+from mhandling.errors import PlanningError
+from mhandling.planning.bounds import lower_bound
+from mhandling.planning.domain import Domain
+from mhandling.planning.order import ORDERS, plan_ordered
+from mhandling.planning.planner import PLANNERS, Checker
+from mhandling.plans.plan import Plan
+
+ALL_PLANNERS = (*PLANNERS, "cpsat")
+
+
+def solve(
+    domain: Domain,
+    planner: str = "sipp",
+    order: str = "fifo",
+    *,
+    timing: str = "late",
+    time_limit: float | None = None,
+    workers: int | None = None,
+    checker: Checker | None = None,
+    seed: int = 0,
+    backend: str = "processes",
+    check: bool | None = None,
+) -> Plan:
+    """Plan ``domain``; see the module docstring.
+
+    Args:
+        domain: The factory and its queue.
+        planner: ``sipp``, ``paper`` or ``cpsat``.
+        order: ``fifo``, ``best`` or ``search`` (``sipp`` and ``paper`` only).
+        timing: ``late`` or ``early`` (``sipp`` and ``paper``).
+        time_limit: Wall time [s] of order search (default 1) or of CP-SAT (default 30).
+        workers: Processes of order search (default 1), or CP-SAT's search workers (default 2).
+        checker: Arc checker (``sipp`` and ``paper``).
+        seed: Seed of order search.
+        backend: ``processes`` or ``ray``, for order search over several workers.
+        check: Whether the planner validates its plan before returning it (default: the
+            environment variable ``MHANDLING_CHECK_PLANS``,
+            :func:`mhandling.plans.validate.checking`).
+
+    Raises:
+        PlanningError: For an unknown or unsupported combination of options.
+        InvalidPlanError: When checking, for an invalid plan (a bug of the planner).
+    """
+    if planner not in ALL_PLANNERS:
+        raise PlanningError(f"unknown planner {planner!r}; choose one of {', '.join(ALL_PLANNERS)}")
+    if order not in ORDERS:
+        raise PlanningError(f"unknown order {order!r}; choose one of {', '.join(ORDERS)}")
+    if planner == "cpsat":
+        if order != "fifo":
+            raise PlanningError(
+                "--order applies to the sipp and paper planners; cpsat chooses the order itself"
+            )
+        if checker is not None:
+            raise PlanningError("the cpsat planner cannot use the kinematic check")
+        from mhandling.planning.cpsat import plan_cpsat
+
+        plan = plan_cpsat(
+            domain,
+            time_limit=30.0 if time_limit is None else time_limit,
+            workers=2 if workers is None else workers,
+            check=check,
+        )
+    else:
+        plan = plan_ordered(
+            domain,
+            planner,
+            order,
+            timing=timing,
+            checker=checker,
+            time_limit=1.0 if time_limit is None else time_limit,
+            seed=seed,
+            workers=1 if workers is None else workers,
+            backend=backend,
+            check=check,
+        )
+    annotate_bound(domain, plan)
+    return plan
+
+
+def annotate_bound(domain: Domain, plan: Plan) -> Plan:
+    """Write the best known lower bound and the plan's gap to it into ``plan.extra``."""
+    lb = lower_bound(domain)
+    value, source = lb.value, lb.source
+    cp = plan.extra.get("cpsat_bound")
+    if (
+        plan.planner == "cpsat"
+        and isinstance(cp, float)
+        and plan.extra.get("exact")
+        and (cp > value)
+    ):
+        value, source = cp, "CP-SAT"
+    gap = (plan.makespan - value) / value if value > 0 else 0.0
+    plan.extra.update(
+        {"lower_bound": round(value, 6), "lower_bound_source": source, "gap": round(gap, 6)}
+    )
+    return plan

@@ -1,0 +1,1604 @@
+"""Execution of plans in MuJoCo (the paper's section V) with replanning (its Algorithm 2).
+
+:class:`Executor` runs the merged command sequence χ of a plan (:meth:`Executor.execute`, and
+:func:`execute_kinematic` for short), or single steps started one by one
+(:meth:`Executor.start_step`, what a Gymnasium environment does), against a clock of step
+``dt``. What the scene does at every control step is up to its *world*
+(:mod:`mhandling.sim.worlds.kinematic`): the kinematic world sets the joints, a physics world drives
+actuators.
+
+* Each end-effector runs its own actions one after the other, in the order of the commands.
+  A command's actions start once every earlier command has started and the end-effectors it
+  names are free (the paper's rule); the actions of one command, and the moves of different
+  end-effectors, run at the same time. With ``dispatch="dependencies"`` (ours) a command is
+  split into its parts that share no end-effector and no object, and a part waits only for
+  earlier parts that share one with it.
+* An arm's move to take an object from a mobile robot or a pallet waits until that holder
+  has brought it in (its move runs or is next in its queue); a move whose start or goal is
+  blocked only by robots or objects that will move away waits for them (:meth:`_blocked`).
+* A move goes to the configuration that :func:`~mhandling.sim.grasp.cartesian.convert_step` gives
+  for the step it leads to: for the approach of a transfer, that end-effector's configuration
+  at the transfer; for a loaded move of its own, its configuration at the displacement's
+  target workspace. An arm plans with :func:`~mhandling.sim.motion.planning.plan_arm` from where it
+  is
+  (an object it holds is checked with it; the object it goes to take is no obstacle to its
+  gripper, and one to its links), a
+  mobile robot with :func:`~mhandling.sim.motion.planning.plan_base`, anything else (a conveyor's
+  pallet) goes straight; the path is timed with
+  :func:`~mhandling.sim.motion.planning.time_parameterize`. Motions are planned against the scene as
+  it stands when the move starts (robots moving at the same time are not anticipated; the
+  collision check below tells), except that a mobile robot's drive that would meet another
+  mobile robot on its running drive (both sampled every control step) waits for it.
+* A grasp or an ungrasp takes the duration of its arc (the handling time). At its end the
+  object changes holder. An arm that let go then runs the conversion's retreat (backed off
+  along its approach, then lifted; straight joint paths), part of its release. Within one
+  command, an end-effector releases before it moves empty towards its next object.
+* An arm move whose goal collides with another arm where that one stands, or whose workspace
+  (grown by :data:`ARM_CLEARANCE`) holds another arm's tcp, waits for that arm when it is
+  busy; an idle one first goes to its home configuration (the scene's ``home`` keyframe).
+  The two arms of a hand-over are exempt.
+* An object held by an arm follows the arm's holding frame (``tcp``) with the relative pose
+  it had when grasped; an object released onto a passive holder (a
+  table, a tray, a pallet) is placed at the object pose of the transfer's conversion and then
+  follows that holder's surface frame likewise. Objects are placed by setting their free
+  joint every control step (no dynamics, no welds).
+* Orientation on release (a choice of this executor): a held object turns with the gripper,
+  and the inverse kinematics leaves the turn of a top grasp about its approach free for
+  round objects (a cylinder, a ball), so between two workspaces an arm may turn it about the
+  vertical by any angle (125° for object2 of ``two_arms_two_mobiles``). On release the object
+  is set down with the orientation its new state requires: the conversion's pose, turned as
+  the object type's ``orientations`` give for the holder's grasp (upright when they list
+  none) and, at the goal, the goal pose. So the turn in the hand is not carried onto the
+  holder, and the delivery check compares the whole orientation with the goal pose's. The
+  jump is at most the free turn about the vertical for round objects; the half and quarter
+  turns the conversions allow for side grasps of other objects are jumps too (the motion
+  does not model regrasping).
+* At every control step the joints are set along their trajectories, ``mj_forward`` runs,
+  and contacts deeper than :data:`PENETRATION` are recorded as collisions when they are
+  between two different end-effectors, between an end-effector and an object it neither holds
+  nor is handling in its current action, between an arm's links (any geom outside its gripper,
+  :func:`~mhandling.sim.motion.planning.gripper_geoms`) and any object, even the one it holds or
+  takes,
+  or between an object held by an arm and another object. Resting objects against their
+  passive holder (table, tray, pallet), and an arm's gripper (mount, palm, fingers, pads)
+  against the object it holds or is handling, are not collisions.
+
+Idle mobile robots give way (a choice the paper leaves open: the planner's workspaces have no
+capacity for standing robots, so a mobile robot that has done its work stays where it is, and
+that may be where another one must go). When the goal pose of a mobile robot's move overlaps
+a mobile robot that is idle (no running action and none queued: nothing needs it where it
+stands now), the idle one first drives to a parking pose of its own, a move recorded in the
+report (:class:`ParkingMove`); the waiting robot starts once it is parked, on a path planned
+with it there. The parking pose is the nearest free one around where the idle robot stands
+(rings of :data:`PARK_STEP` up to :data:`PARK_RANGE`, its heading kept or turned a quarter)
+on the :class:`~mhandling.sim.motion.planning.OccupancyGrid` that its own base motions use, whose
+footprint keeps :data:`PARK_CLEARANCE` away from the waiting robot's goal footprint and from
+every workspace another end-effector is heading to (running or queued actions), and from
+which both motions, the idle robot's there and the waiting robot's to its goal, can be
+planned. No pose found: the waiting robot's move fails as below.
+
+Failures and replanning (Algorithm 2). A motion fails when it cannot be planned
+(:class:`~mhandling.sim.motion.planning.MotionError`) or when an injected failure says so
+(:mod:`mhandling.sim.execution.failures`). The executor then lets the running actions end (no new
+one
+starts meanwhile: the line stops), takes every undelivered object's current state (the holder
+it is in, its grasp, the workspace where that holder last arrived; end-effectors start from the
+workspace they last went to) and plans again from there, with the failed arc removed from the
+failed object's graph (and every arc of an end-effector that is out of order, an injected
+failure without limit):
+
+* *local*: the failed object on the end-effectors of its remaining path only, other grasps
+  allowed; the other objects keep their remaining paths, re-timed;
+* *global*, when the local replan finds no path: every undelivered object on its whole graph.
+
+Both use the time-varying planner with the kinematic check of every arc, and the new plan's
+commands replace the remaining ones. An object that even the global replan cannot take to its
+goal is reported undelivered with its last pose and the reasons. With ``replan=False`` a failure
+ends the failed object's handling at once (its remaining actions are skipped).
+
+Times in seconds, lengths in metres, angles in radians unless said otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, replace
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from mhandling.errors import MhandlingError
+from mhandling.planning.domain import Arc, Domain, ObjectSpec, State
+from mhandling.plans.plan import Action, ActionType, Command, Plan, Step, holds_of
+from mhandling.sim.execution.failures import FailureInjector, FailureRule, check_rules
+from mhandling.sim.grasp.cartesian import (
+    Pose,
+    StepConversion,
+    convert_step,
+    domain_of,
+    goal_pose,
+    grasp_point,
+)
+from mhandling.sim.kinematics.ik import PENETRATION as MOTION_PENETRATION
+from mhandling.sim.motion.planning import (
+    BASE_HEADROOM,
+    JointPath,
+    MotionError,
+    OccupancyGrid,
+    Trajectory,
+    base_footprint,
+    gripper_geoms,
+    plan_arm,
+    plan_base,
+    time_parameterize,
+)
+from mhandling.sim.scene.builder import Scene, geom_entity
+from mhandling.sim.worlds.kinematic import Holder, KinematicWorld
+
+#: contacts deeper than this [m] are collisions
+PENETRATION = 5e-3
+#: a delivered object is within this distance [m] of its goal pose
+POS_TOLERANCE = 0.02
+#: and within this angle [rad] of its goal orientation
+ROT_TOLERANCE = math.radians(5.0)
+#: joint changes below this [rad or m] need no motion
+SAME_Q = 1e-4
+#: base moves shorter than this [m or rad] go straight, unplanned (a robot that drifted off
+#: its pose in dynamics may overlap what stands beside it at the start)
+NUDGE = 0.01
+#: motion errors that a move waits out when only movers cause them (:meth:`Executor._blocked`)
+BLOCKED_CAUSES = ("the goal", "the start pose")
+#: how the commands of a plan are dispatched (see :class:`Executor`)
+DISPATCH = ("commands", "dependencies")
+#: handling time [s] of a grasp or ungrasp whose arc has no duration
+DEFAULT_HANDLING = 1.0
+#: a move whose goal is taken by a robot or an object that will move away waits, trying again
+#: every WAIT_STEP [s] ...
+WAIT_STEP = 0.5
+#: ... for at most this long [s] before it fails
+WAIT_LIMIT = 120.0
+#: an idle arm whose tcp is this close [m] to the workspace another arm moves to goes home
+ARM_CLEARANCE = 0.15
+#: replans per run at most (each removes at least one arc, so this only bounds the work)
+MAX_REPLANS = 50
+
+#: distance [m] a parked mobile robot keeps from the goal footprint of the robot it gives way to
+#: and from the workspaces other end-effectors are heading to
+PARK_CLEARANCE = 0.3
+#: radial step [m] of the search for a parking pose
+PARK_STEP = 0.1
+#: how far [m] from where it stands a parking pose is searched
+PARK_RANGE = 3.0
+#: directions tried on each ring of the search
+PARK_DIRECTIONS = 16
+
+#: ``(object, start, end)`` [s]; ``end`` is ``inf`` for an object's goal holder
+Interval = tuple[str, float, float]
+
+
+class World(Protocol):
+    """What the executor needs of a world
+    (:class:`~mhandling.sim.worlds.kinematic.KinematicWorld`)."""
+
+    mode: str
+    data: mujoco.MjData
+    holders: dict[str, Holder]
+
+    def object_pose(self, obj: str) -> Pose: ...
+    def holder_of(self, obj: str) -> str | None: ...
+    def joint_positions(self, qadr: tuple[int, ...]) -> np.ndarray: ...
+    def attach(self, obj: str, ee: str, pose: Pose) -> None: ...
+    def set_joints(self, qadr: tuple[int, ...], q: np.ndarray, qdot: np.ndarray) -> None: ...
+    def step(self, dt: float) -> None: ...
+    def forward(self) -> None: ...
+
+
+class ExecutionError(MhandlingError):
+    """A step cannot be started (its end-effectors are busy, or it does not leave the object's
+    current state)."""
+
+
+@dataclass(frozen=True)
+class ObjectResult:
+    """What became of one object.
+
+    Attributes:
+        name: The object.
+        delivered: Its handling finished and it is at its goal within the tolerances.
+        pose: Its final pose.
+        position_error: Distance to its goal pose [m].
+        orientation_error: Angle to its goal orientation [rad].
+        delivered_at: When its last action ended [s], or None when it failed.
+        failure: Why its handling ended early ("" when it did not).
+    """
+
+    name: str
+    delivered: bool
+    pose: Pose
+    position_error: float
+    orientation_error: float
+    delivered_at: float | None
+    failure: str = ""
+
+
+@dataclass(frozen=True)
+class ParkingMove:
+    """An idle mobile robot's move out of another one's way (see the module docstring).
+
+    Attributes:
+        ee: The idle mobile robot.
+        for_ee: The mobile robot whose goal it stood on.
+        start: When it started driving [s].
+        end: When it was parked [s].
+        start_pose: Its base ``(x [m], y [m], yaw [rad])`` before.
+        pose: Its parking pose.
+    """
+
+    ee: str
+    for_ee: str
+    start: float
+    end: float
+    start_pose: tuple[float, float, float]
+    pose: tuple[float, float, float]
+
+    def __str__(self) -> str:
+        x, y, yaw = self.pose
+        return (
+            f"{self.ee} gives way to {self.for_ee}: {self.start:.2f}-{self.end:.2f} s to "
+            f"({x:.2f} m, {y:.2f} m, {math.degrees(yaw):.0f}°)"
+        )
+
+
+@dataclass(frozen=True)
+class Replan:
+    """One replanning after a failed motion (Algorithm 2).
+
+    Attributes:
+        t: When it was done [s] (after the running actions ended).
+        kind: ``"local"`` or ``"global"``.
+        object: The object whose motion failed.
+        cause: The failure.
+        ok: Whether it found a path for the failed object.
+        objects: The objects it planned.
+        makespan: The new plan's makespan from ``t`` [s].
+        reason: Why it found no path ("" when it did).
+    """
+
+    t: float
+    kind: str
+    object: str
+    cause: str
+    ok: bool
+    objects: tuple[str, ...]
+    makespan: float
+    reason: str = ""
+
+    def __str__(self) -> str:
+        what = "found a path" if self.ok else f"found no path: {self.reason}"
+        return f"{self.kind} replan for {self.object} at {self.t:.2f} s {what} ({self.cause})"
+
+
+@dataclass(frozen=True)
+class ExecutedAction:
+    """An action as executed: when it started and ended [s], whether it was skipped."""
+
+    action: Action
+    start: float
+    end: float
+    skipped: bool = False
+
+
+@dataclass(frozen=True)
+class StepDone:
+    """A step started with :meth:`Executor.start_step` that has ended.
+
+    Attributes:
+        object: The object.
+        step: The step with its executed start and end [s].
+        ok: Whether it was carried out (False: a motion failed; the object stays where it is).
+        failure: Why not.
+    """
+
+    object: str
+    step: Step
+    ok: bool
+    failure: str = ""
+
+
+@dataclass(frozen=True)
+class RunReport:
+    """The outcome of an execution.
+
+    Attributes:
+        executed_makespan: From the start of the first command to the last delivery [s].
+        objects: Per object of the plan (planned ones), its result.
+        planned_occupation: Per end-effector, the holds the plan puts on it (rule V2).
+        executed_occupation: Per end-effector, the holds as executed.
+        collisions: One line per colliding geom pair: first time, geoms, depth.
+        delivered: Names of the delivered objects, in plan order.
+        undelivered: The others.
+        pos_tolerance: Position tolerance of delivery [m].
+        rot_tolerance: Orientation tolerance of delivery [rad].
+        steps: Control steps simulated.
+        parking: The moves of idle mobile robots out of the way, in time order.
+        replans: The replannings, in time order.
+        actions: Every action started or skipped, in the order it started.
+        mode: The world's mode (``kinematic`` or ``physics``).
+    """
+
+    executed_makespan: float
+    objects: dict[str, ObjectResult]
+    planned_occupation: dict[str, tuple[Interval, ...]]
+    executed_occupation: dict[str, tuple[Interval, ...]]
+    collisions: tuple[str, ...]
+    delivered: tuple[str, ...]
+    undelivered: tuple[str, ...]
+    pos_tolerance: float = POS_TOLERANCE
+    rot_tolerance: float = ROT_TOLERANCE
+    steps: int = 0
+    parking: tuple[ParkingMove, ...] = ()
+    replans: tuple[Replan, ...] = ()
+    actions: tuple[ExecutedAction, ...] = ()
+    mode: str = "kinematic"
+
+
+# --------------------------------------------------------------------------- internals
+
+
+@dataclass
+class _Task:
+    """One action being executed."""
+
+    action: Action
+    step_index: int  # index of the object's step the action belongs to (-1: none)
+    start: float
+    duration: float
+    traj: Trajectory | None = None
+    qadr: tuple[int, ...] = ()
+    skipped: bool = False
+    parking: bool = False  #: an idle mobile robot's move out of the way (no plan action)
+    direct: bool = False  #: part of a step started with start_step
+    delay: float = 0.0  #: the trajectory starts this long [s] after the task (a retreat)
+
+    @property
+    def end(self) -> float:
+        return self.start + self.duration
+
+
+@dataclass(frozen=True)
+class _Queued:
+    """An action waiting for its end-effector; ``k`` is its step's index when known, ``group``
+    the command it was dispatched with."""
+
+    action: Action
+    k: int | None = None
+    group: int = -1
+
+
+@dataclass
+class _Failure:
+    """A failed motion waiting for the running actions to end before replanning."""
+
+    object: str
+    step: Step
+    reason: str
+    rule: FailureRule | None
+
+
+def _moves_empty(a: Action) -> bool:
+    """Whether ``a`` is a move towards an object (queued after the same command's other
+    actions of its end-effector)."""
+    return a.type is ActionType.MOVE and not a.loaded
+
+
+def _base(ee: str) -> list[str]:
+    from mhandling.sim.scene import names
+
+    return names.base_joints(ee)
+
+
+def _intervals(holds: list) -> dict[str, list[Interval]]:
+    out: dict[str, list[Interval]] = {}
+    for h in holds:
+        out.setdefault(h.ee, []).append((h.object, float(h.start), float(h.end)))
+    return out
+
+
+def step_actions(domain: Domain, obj: str, step: Step) -> tuple[Command, ...]:
+    """The commands that carry out one step alone: for a grasp transition, the approach (a move
+    of each movable participant to the workspace) then the transfer (grasp and ungrasp); for a
+    displacement, the loaded move."""
+    ees = domain.ee_by_name
+    ws = step.source.workspace
+    if not step.is_transition:
+        move = Action(ActionType.MOVE, step.source.ee, obj, step.target.workspace, loaded=True)
+        return (Command(0, step.start, (move,)),)
+    giver, taker = step.source.ee, step.target.ee
+    approach = []
+    if ees[taker].movable:
+        approach.append(Action(ActionType.MOVE, taker, obj, ws))
+    if ees[giver].movable:
+        approach.append(Action(ActionType.MOVE, giver, obj, ws, loaded=True))
+    transfer = (
+        Action(ActionType.GRASP, taker, obj, ws, step.start, step.end),
+        Action(ActionType.UNGRASP, giver, obj, ws, step.start, step.end),
+    )
+    out = [Command(0, step.start, tuple(approach))] if approach else []
+    return (*out, Command(len(out), step.start, transfer))
+
+
+def _parts(items: tuple[_Queued, ...]) -> list[tuple[_Queued, ...]]:
+    """``items`` (one command's actions) in groups linked by a shared end-effector or object,
+    in the order of their first action."""
+    groups: list[list[_Queued]] = []
+    keys: list[set[str]] = []
+    for q in items:
+        mine = {"ee:" + q.action.ee, "obj:" + q.action.object}
+        hit = [i for i, k in enumerate(keys) if k & mine]
+        if not hit:
+            groups.append([q])
+            keys.append(mine)
+            continue
+        first = hit[0]
+        groups[first].append(q)
+        keys[first] |= mine
+        for i in reversed(hit[1:]):  # q joins groups that were apart until now
+            groups[first] += groups.pop(i)
+            keys[first] |= keys.pop(i)
+    return [tuple(sorted(g, key=items.index)) for g in groups]
+
+
+# --------------------------------------------------------------------------- the executor
+
+
+class Executor:
+    """Executes commands or single steps in a scene (see the module docstring).
+
+    Args:
+        scene: The scene.
+        dt: Control step [s].
+        seed: Seed of the motion planners and of injected failures.
+        world: How the scene's state changes (default: a :class:`KinematicWorld` at home).
+        failures: Failure rules to inject.
+        replan: Replan after a failed motion (plans executed with :meth:`execute` only).
+        planner: The time-varying planner used to replan.
+        dispatch: ``"commands"`` (the paper's rule: a command starts once every earlier one
+            has started) or ``"dependencies"`` (each command is split into its independent
+            parts, hand-overs that share no end-effector and no object, and a part waits only
+            for the earlier parts that share one with it; see :data:`DISPATCH`).
+        checker: The arc checker used to replan (default: the kinematic check of the scene).
+        progress: Called as ``progress(t, text)`` when an action starts, is skipped or fails,
+            a robot gives way, a collision is seen, a replan is made.
+        on_step: Called as ``on_step(t, data)`` at ``t = 0`` and after every control step with
+            positions computed (to record a video); it must not change ``data``.
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        *,
+        dt: float = 0.02,
+        seed: int = 0,
+        world: World | None = None,
+        failures: Iterable[FailureRule] = (),
+        replan: bool = True,
+        planner: str = "sipp",
+        dispatch: str = "commands",
+        checker: Callable | None = None,
+        progress: Callable[[float, str], None] | None = None,
+        on_step: Callable[[float, mujoco.MjData], None] | None = None,
+    ) -> None:
+        self.scene = scene
+        self.dt = dt
+        self.seed = seed
+        self.world: World = (
+            world if world is not None else KinematicWorld(scene, scene.data_at_home())
+        )
+        self.replanning = replan
+        self.planner = planner
+        if dispatch not in DISPATCH:
+            raise ExecutionError(f"dispatch must be one of {', '.join(DISPATCH)}, not {dispatch!r}")
+        self.dispatch = dispatch
+        self._checker = checker
+        self.progress = progress
+        self.on_step = on_step
+        self.domain = domain_of(scene.scenario)
+        rules = tuple(failures)
+        check_rules(rules, self.domain)
+        self.injector = FailureInjector(rules, seed)
+        self.t = 0.0
+        self.nsteps = 0
+        # where things are, in the planner's terms
+        self.state: dict[str, State] = {o.name: o.initial for o in self.domain.objects}
+        self.ee_ws: dict[str, str | None] = {e.name: e.home for e in self.domain.end_effectors}
+        # the steps being executed, per object, and how far each is
+        self.steps: dict[str, list[Step]] = {}
+        self.progress_k: dict[str, int] = {}
+        self.cursor: dict[str, int] = {}
+        self.convs: dict[tuple[str, int], StepConversion] = {}
+        self.done_transfer: set[tuple[str, int]] = set()
+        self.transfer_times: dict[tuple[str, int], list[float]] = {}
+        self.executed: dict[str, list[Step]] = {}
+        self.last_end: dict[str, float] = {}
+        self.failed: dict[str, str] = {}
+        # what runs and what waits
+        self.streams: list[deque[tuple[_Queued, ...]]] = []
+        self.queues: dict[str, deque[_Queued]] = {ee: deque() for ee in scene.end_effectors}
+        self.running: dict[str, _Task] = {}
+        self.moving: set[str] = set()
+        self.groups = 0  #: commands dispatched
+        self.retry_at: dict[str, float] = {}  #: a blocked move tries again then [s]
+        self.wait_since: dict[str, float] = {}  #: since when a blocked move waits [s]
+        self.radii: dict[str, float] = {}  #: footprint radii of mobile robots [m]
+        self.pending: _Failure | None = None
+        self.removed: dict[str, set[tuple[State, State]]] = {}
+        self.broken: set[str] = set()
+        self.finished: list[StepDone] = []
+        self.history: dict[str, list[str]] = {}  #: per object, its failed motions
+        # the record
+        self.parking: list[ParkingMove] = []
+        self.replans: list[Replan] = []
+        self.actions: list[ExecutedAction] = []
+        self.collisions: dict[tuple[str, str], str] = {}
+        self.grippers: dict[str, np.ndarray] = {}  #: per arm, the mask of its gripper's geoms
+        self.plan: Plan | None = None
+        entries = {o.name: o for o in scene.scenario.objects}
+        for obj in scene.objects:
+            self.world.attach(obj, entries[obj].initial.ee, self.world.object_pose(obj))
+        self.world.forward()
+        if on_step is not None:
+            on_step(0.0, self.world.data)
+
+    # ---- public
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self.world.data
+
+    def execute(self, plan: Plan) -> RunReport:
+        """Run ``plan``'s commands to the end and report (the object of ``plan.commands``)."""
+        self.plan = plan
+        for op in plan.planned:
+            self.steps[op.name] = list(op.steps)
+            self.progress_k[op.name] = 0
+        self.streams.append(self._stream(plan.commands, None))
+        horizon = 10.0 * max(plan.makespan, 1.0) + 600.0
+        while self._settle():
+            if self.t > horizon:
+                for task in self.running.values():
+                    if not task.parking:
+                        self.failed.setdefault(task.action.object, f"{task.action} did not end")
+                break
+            self._advance()
+        settle = getattr(self.world, "settle", None)  # physics: objects come to rest first
+        if settle is not None:
+            settle(self.dt)
+        return self.report()
+
+    def start_step(self, obj: str, step: Step) -> None:
+        """Start ``step`` of ``obj`` now: its approach moves, then its transfer (or its loaded
+        move). Its end is reported by :meth:`run_until_step_done`.
+
+        Raises:
+            ExecutionError: The step does not leave the object's current state, or an
+                end-effector it needs is busy.
+        """
+        if self.state.get(obj) != step.source:
+            raise ExecutionError(
+                f"{obj} is in state {self.state.get(obj)}, not {step.source}: cannot start "
+                f"{step.source} -> {step.target}"
+            )
+        cmds = step_actions(self.domain, obj, step)
+        busy = sorted({a.ee for c in cmds for a in c.actions} & self._busy())
+        if busy:
+            raise ExecutionError(f"{obj}: {', '.join(busy)} busy at {self.t:.2f} s")
+        steps = self.steps.setdefault(obj, [])
+        k = len(steps)
+        steps.append(replace(step, start=self.t, end=self.t + (step.end - step.start)))
+        self.progress_k[obj] = k
+        self.streams.append(deque(tuple(_Queued(a, k) for a in c.actions) for c in cmds))
+        self._settle_instant()
+
+    def run_until_step_done(self, until: float = math.inf) -> list[StepDone]:
+        """Simulate until at least one started step has ended (or nothing runs, or ``until``
+        [s]); return the steps that ended, in the order they did."""
+        while not self.finished and (self.running or self._waiting()) and self.t < until:
+            self._advance()
+            self._settle_instant()
+        idle = not (self.finished or self.running or self._waiting())
+        if idle and self.t < until < math.inf:
+            self.t = until  # nothing runs: the clock goes on to ``until``
+        out, self.finished = self.finished, []
+        return out
+
+    def busy(self) -> set[str]:
+        """The end-effectors with an action running, queued or dispatched."""
+        return self._busy()
+
+    def report(self) -> RunReport:
+        """The run's report as it stands."""
+        self.world.forward()  # poses as the last releases left them (a release only sets qpos)
+        scene = self.scene
+        results: dict[str, ObjectResult] = {}
+        planned: list = []
+        executed: list = []
+        names = [o.name for o in self.plan.planned] if self.plan is not None else list(self.steps)
+        for name in names:
+            initial = self.domain.object(name).initial.ee
+            if self.plan is not None:
+                planned += holds_of(initial, name, self.plan.object(name).steps)
+            executed += holds_of(initial, name, self.executed.get(name, []))
+            pose = self.world.object_pose(name)
+            goal = goal_pose(scene, name)
+            dp, da = pose.distance_to(goal), pose.angle_to(goal)
+            complete = name not in self.failed and self.state[name] == self.domain.object(name).goal
+            ok = complete and dp <= POS_TOLERANCE and da <= ROT_TOLERANCE
+            failure = self.failed.get(name, "")
+            if complete and not ok:
+                failure = f"off its goal by {dp * 1000:.1f} mm, {math.degrees(da):.1f} deg"
+            elif not complete and not failure:
+                failure = f"not at its goal (in {self.state[name]})"
+            results[name] = ObjectResult(
+                name, ok, pose, dp, da, self.last_end.get(name) if complete else None, failure
+            )
+        delivered = tuple(n for n, r in results.items() if r.delivered)
+        undelivered = tuple(n for n, r in results.items() if not r.delivered)
+        times = [r.delivered_at for r in results.values() if r.delivered_at is not None]
+        pl, ex = _intervals(planned), _intervals(executed)
+        return RunReport(
+            executed_makespan=max(times, default=0.0),
+            objects=results,
+            planned_occupation={ee: tuple(pl.get(ee, ())) for ee in scene.end_effectors},
+            executed_occupation={ee: tuple(ex.get(ee, ())) for ee in scene.end_effectors},
+            collisions=tuple(self.collisions.values()),
+            delivered=delivered,
+            undelivered=undelivered,
+            steps=self.nsteps,
+            parking=tuple(self.parking),
+            replans=tuple(self.replans),
+            actions=tuple(self.actions),
+            mode=self.world.mode,
+        )
+
+    def busy_until(self, ee: str) -> float:
+        """When ``ee``'s running action ends [s] (now when it is free; queued ones not
+        counted)."""
+        task = self.running.get(ee)
+        return self.t if task is None else task.end
+
+    # ---- the loop
+
+    def _say(self, text: str) -> None:
+        if self.progress is not None:
+            self.progress(self.t, text)
+
+    def _busy(self) -> set[str]:
+        return (
+            set(self.running)
+            | {ee for ee, q in self.queues.items() if q}
+            | {a.action.ee for s in self.streams for c in s for a in c}
+        )
+
+    def _handled(self) -> set[str]:
+        """The objects with an action running, queued or dispatched."""
+        return (
+            {task.action.object for task in self.running.values()}
+            | {x.action.object for q in self.queues.values() for x in q}
+            | {x.action.object for s in self.streams for c in s for x in c}
+        )
+
+    def _waiting(self) -> bool:
+        return any(self.queues.values()) or any(self.streams) or self.pending is not None
+
+    def _settle(self) -> bool:
+        """Settle this instant; whether anything is left to do."""
+        self._settle_instant()
+        return bool(self.running) or self._waiting()
+
+    def _settle_instant(self) -> None:
+        """Finish what is done, replan, dispatch and start what may start, until nothing
+        changes at this instant."""
+        changed = True
+        while changed:
+            changed = False
+            for ee, task in list(self.running.items()):
+                if task.end <= self.t + 1e-9:
+                    del self.running[ee]
+                    self._finish(task)
+                    changed = True
+            if self.pending is not None and not self.running:
+                self._replan(self.pending)
+                changed = True
+            if self.pending is None:
+                changed |= self._dispatch()
+            order = sorted(self.queues, key=lambda e: self.scene.end_effectors[e].active)
+            for ee in order:  # mobile robots and pallets first, arms after
+                q = self.queues[ee]
+                if ee in self.running or not q or self._waits(q[0]):
+                    continue
+                if self.pending is not None and not self._completes_transfer(q[0]):
+                    continue
+                if self.retry_at.get(ee, -1.0) > self.t + 1e-9:
+                    continue
+                item = q.popleft()
+                started = self._start(item)
+                if started is None:  # its goal is taken for now: try again later
+                    q.appendleft(item)
+                    self.retry_at[ee] = self.t + WAIT_STEP
+                    continue
+                task = started
+                self.running[ee] = task
+                self._say(f"{'skip' if task.skipped else 'start'} {item.action}")
+                changed = True
+
+    def _dispatch(self) -> bool:
+        """Move the commands whose end-effectors are all free into the queues (a stream's
+        commands in order: a command is dispatched once the earlier ones have started)."""
+        changed = False
+        for stream in self.streams:
+            blocked_ees: set[str] = set()  # of earlier commands still waiting (dependencies)
+            blocked_objects: set[str] = set()
+            waiting: deque[tuple[_Queued, ...]] = deque()
+            while stream:
+                cmd = stream[0]
+                ees = {q.action.ee for q in cmd}
+                objs = {q.action.object for q in cmd}
+                if (
+                    ees & blocked_ees
+                    or objs & blocked_objects
+                    or any(ee in self.running or self.queues[ee] for ee in ees)
+                ):
+                    if self.dispatch == "commands":
+                        break
+                    blocked_ees |= ees
+                    blocked_objects |= objs
+                    waiting.append(stream.popleft())
+                    continue
+                self.groups += 1
+                # an end-effector lets go of what it holds before it moves empty towards its
+                # next object (the two share a command when that move takes no planned time)
+                for q in sorted(cmd, key=lambda q: _moves_empty(q.action)):
+                    self.queues[q.action.ee].append(replace(q, group=self.groups))
+                self.moving = {q.action.ee for q in cmd if q.action.type is ActionType.MOVE} | {
+                    ee for ee, task in self.running.items() if task.traj is not None
+                }
+                stream.popleft()
+                changed = True
+            stream.extendleft(reversed(waiting))
+        self.streams = [s for s in self.streams if s]
+        return changed
+
+    def _completes_transfer(self, item: _Queued) -> bool:
+        """Whether ``item`` is the other half of a transfer already started (it must start
+        even while a failure waits for the line to stop)."""
+        a = item.action
+        if a.type is ActionType.MOVE:
+            return False
+        k = item.k if item.k is not None else self._step_of(a, advance=False)
+        return (a.object, k) in self.transfer_times
+
+    def _advance(self) -> None:
+        """One control step: joints along their trajectories, the world steps, contacts."""
+        self.t += self.dt
+        self.nsteps += 1
+        for task in list(self.running.values()):
+            retreats = task.delay > 0 and task.action.type is ActionType.UNGRASP
+            if retreats and self.t >= task.start + task.delay - 1e-9:  # the arm draws back
+                self._transfer(task, task.start + task.delay)
+        for task in self.running.values():
+            if task.traj is not None:
+                s = self.t - task.start - task.delay
+                self.world.set_joints(task.qadr, task.traj.sample(s), task.traj.velocity(s))
+        self.world.step(self.dt)
+        if self.on_step is not None:
+            self.on_step(self.t, self.world.data)
+        self._check_contacts()
+
+    def _check_contacts(self) -> None:
+        model, data = self.scene.model, self.world.data
+        busy = {ee: task.action.object for ee, task in self.running.items()}
+        ee_names, obj_names = set(self.scene.end_effectors), set(self.scene.objects)
+        # physics: every contact of the step's substeps deeper than the world's threshold
+        step_contacts = getattr(self.world, "step_contacts", None)
+        if step_contacts is not None:
+            rows = step_contacts()
+        else:
+            con, n = data.contact, data.ncon
+            deep = np.flatnonzero(con.dist[:n] < -PENETRATION)
+            rows = [(int(con.geom[i, 0]), int(con.geom[i, 1]), float(con.dist[i])) for i in deep]
+        for g1, g2, dist in rows:
+            ea, eb = geom_entity(model, g1), geom_entity(model, g2)
+            if ea == eb or not self._counts(ea, eb, busy, ee_names, obj_names, (g1, g2)):
+                continue
+            ga = model.geom(g1).name or f"geom{g1}"
+            gb = model.geom(g2).name or f"geom{g2}"
+            pair = (min(ga, gb), max(ga, gb))
+            if pair not in self.collisions:
+                self.collisions[pair] = (
+                    f"t={self.t:.2f} s: {pair[0]} - {pair[1]} ({-dist * 1000:.1f} mm)"
+                )
+                self._say(f"collision {self.collisions[pair]}")
+
+    def _counts(
+        self,
+        ea: str,
+        eb: str,
+        busy: dict[str, str],
+        ee_names: set[str],
+        obj_names: set[str],
+        geoms: tuple[int, int],
+    ) -> bool:
+        """Whether a contact between entities ``ea`` and ``eb`` (geoms ``geoms``, in that
+        order) is a collision."""
+        if ea in ee_names and eb in ee_names:
+            return True
+        holder = self.world.holder_of
+        for (e, o), g in zip(((ea, eb), (eb, ea)), geoms, strict=True):
+            if e in ee_names and o in obj_names:
+                handles = holder(o) == e or busy.get(e) == o
+                if not self.scene.end_effectors[e].active:  # a table, tray or pallet
+                    return not handles
+                # an arm: only its gripper may touch what it holds or goes to take
+                return not (handles and bool(self._gripper_geoms(e)[g]))
+        if ea in obj_names and eb in obj_names:
+            active = self.scene.end_effectors
+            return any((h := holder(o)) is not None and active[h].active for o in (ea, eb))
+        return False
+
+    def _gripper_geoms(self, ee: str) -> np.ndarray:
+        """Mask of the geoms of active end-effector ``ee``'s gripper (cached)."""
+        mask = self.grippers.get(ee)
+        if mask is None:
+            mask = self.grippers[ee] = gripper_geoms(self.scene.model, ee)
+        return mask
+
+    # ---- steps and actions
+
+    def _qadr(self, joints: tuple[str, ...]) -> tuple[int, ...]:
+        m = self.scene.model
+        return tuple(int(m.jnt_qposadr[m.joint(j).id]) for j in joints)
+
+    def _conv(self, obj: str, k: int) -> StepConversion:
+        key = (obj, k)
+        if key not in self.convs:
+            self.convs[key] = convert_step(self.scene, obj, self.steps[obj][k])
+        return self.convs[key]
+
+    def _step_of(self, a: Action, *, advance: bool = True) -> int:
+        """The index of the step of ``a.object``'s steps that action ``a`` leads to."""
+        steps = self.steps[a.object]
+        start = self.cursor.get(a.object, 0)
+        for k in range(start, len(steps)):
+            s = steps[k]
+            ws = s.source.workspace
+            if a.type is ActionType.GRASP:
+                ok = s.is_transition and s.target.ee == a.ee and ws == a.workspace
+            elif a.type is ActionType.UNGRASP:
+                ok = s.is_transition and s.source.ee == a.ee and ws == a.workspace
+            elif not a.loaded:
+                ok = s.is_transition and s.target.ee == a.ee and ws == a.workspace
+            elif s.is_transition:
+                ok = s.source.ee == a.ee and ws == a.workspace
+            else:
+                nxt = steps[k + 1] if k + 1 < len(steps) else None
+                ok = (
+                    s.source.ee == a.ee
+                    and s.target.workspace == a.workspace
+                    and (nxt is None or not nxt.is_transition or nxt.source.ee != a.ee)
+                )
+            if ok:
+                if advance:
+                    self.cursor[a.object] = k
+                return k
+        raise MotionError(a.ee, f"no step of {a.object}'s plan matches the action '{a}'")
+
+    def _waits(self, item: _Queued) -> bool:
+        """Whether ``item`` must wait: for the end of its object's previous transfer (the
+        giver's retreat included), or, an arm's move, for its transfer partner (a mobile robot
+        or a pallet) to finish its move into place, or to start it when it is next in the
+        partner's queue."""
+        a = item.action
+        if a.object in self.failed:
+            return False
+        try:
+            k = item.k if item.k is not None else self._step_of(a, advance=False)
+        except MotionError:
+            return False
+        for task in self.running.values():
+            b = task.action
+            if b.object == a.object and b.type is not ActionType.MOVE and task.step_index != k:
+                return True
+        if a.type is not ActionType.MOVE:
+            return False
+        if not self.scene.end_effectors[a.ee].active:
+            return False
+        if self._arm_in_the_way(a, k):
+            return True
+        step = self.steps[a.object][k]
+        if not step.is_transition:
+            return False
+        partner = step.target.ee if step.source.ee == a.ee else step.source.ee
+        other = self.running.get(partner)
+        if other is not None and other.action.type is ActionType.MOVE and other.traj is not None:
+            return True
+        # the partner has yet to bring the object in (its move waits): so does the arm
+        queued = self.queues.get(partner)
+        head = queued[0].action if queued else None
+        return (
+            head is not None
+            and head.type is ActionType.MOVE
+            and head.object == a.object
+            and not self.scene.end_effectors[partner].active
+        )
+
+    def _arm_in_the_way(self, a: Action, k: int) -> bool:
+        """Whether the goal of arm move ``a`` (step ``k``'s configuration) collides with another
+        arm where that one stands (at the motion planner's penetration). A busy one is waited
+        for; an idle one is first sent to its home configuration (the scene's ``home``
+        keyframe), a move out of the way like a mobile robot's parking, and waited for."""
+        conv = self._conv(a.object, k)
+        if not conv.ok:
+            return False
+        try:
+            cfg = conv.config(a.ee)
+        except KeyError:
+            return False
+        model, data = self.scene.model, self.world.data
+        view = mujoco.MjData(model)
+        view.qpos[:] = data.qpos
+        for i, v in zip(self._qadr(cfg.joints), cfg.q, strict=True):
+            view.qpos[i] = v
+        mujoco.mj_kinematics(model, view)
+        mujoco.mj_collision(model, view)
+        arms = {e for e, info in self.scene.end_effectors.items() if info.active}
+        blockers = set()
+        for i in range(view.ncon):
+            c = view.contact[i]
+            if c.dist >= -MOTION_PENETRATION:
+                continue
+            ea, eb = geom_entity(model, c.geom1), geom_entity(model, c.geom2)
+            for e, other in ((ea, eb), (eb, ea)):
+                if e == a.ee and other in arms and other != a.ee:
+                    blockers.add(other)
+        # an arm standing with its gripper in the workspace (grown by ARM_CLEARANCE) is in the
+        # way too, though the goal may just miss it: the path there would not
+        from mhandling.sim.scene import names
+
+        box = self.scene.scenario.workspace(a.workspace).box.grown(ARM_CLEARANCE)
+        step = self.steps[a.object][k]
+        partners = {step.source.ee, step.target.ee} if step.is_transition else {a.ee}
+        blockers -= partners  # the two arms of a hand-over are solved together
+        for other in arms - partners:
+            p = data.site(names.tcp_site(other)).xpos
+            if all(box.lo[i] <= p[i] <= box.hi[i] for i in range(3)):
+                blockers.add(other)
+        for other in sorted(blockers):
+            if other in self.running or self.queues.get(other):
+                continue  # busy: wait for it
+            joints = tuple(self.scene.end_effectors[other].joints)
+            qadr = self._qadr(joints)
+            q0 = self.world.joint_positions(qadr)
+            q1 = np.array([self.scene.home[i] for i in qadr])
+            try:
+                path = plan_arm(self.scene, data, other, q1, q_start=q0, seed=self.seed)
+            except MotionError:
+                return False  # the move itself fails and says why
+            traj = time_parameterize(JointPath(joints, path.waypoints))
+            self.running[other] = _Task(a, -1, self.t, traj.duration, traj, qadr, parking=True)
+            self._say(f"home {other} gives way to {a.ee}")
+        return bool(blockers)
+
+    def _start(self, item: _Queued) -> _Task | None:
+        """Start ``item`` now; None when it is a move whose goal is taken by something that
+        will move away (it waits, see :meth:`_blocked`)."""
+        a, t = item.action, self.t
+        if a.object in self.failed:
+            return self._skipped(item)
+        k = -1
+        try:
+            k = item.k if item.k is not None else self._step_of(a)
+            step = self.steps[a.object][k]
+            if a.type is not ActionType.MOVE:
+                check = getattr(self.world, "check_grasp", None)  # the physics world's reach
+                arm = self.scene.end_effectors[a.ee].active
+                if check is not None and a.type is ActionType.GRASP and arm:
+                    check(a.object, a.ee, grasp_point(self.scene, a.object, step.target.grasp))
+                dur = step.end - step.start
+                dur = dur if dur > 0 else DEFAULT_HANDLING
+                self.transfer_times.setdefault((a.object, k), []).append(t)
+                task = _Task(a, k, t, dur, direct=item.k is not None)
+                if a.type is ActionType.UNGRASP and self.scene.end_effectors[a.ee].active:
+                    self._add_retreat(task)
+                return task
+            rule = None if a.ee in self.wait_since else self.injector.check(a, step, t)
+            if rule is not None:
+                self._fail(item, k, f"injected failure ({rule})", rule)
+                return self._skipped(item)
+            try:
+                task = self._start_move(a, k, step, t, item.group)
+            except MotionError as e:
+                since = self.wait_since.setdefault(a.ee, t)
+                if self._blocked(e, a) and t - since < WAIT_LIMIT:
+                    if since == t:
+                        self._say(f"wait {a}: {e}")
+                    return None
+                raise
+            self.wait_since.pop(a.ee, None)
+            task.direct = item.k is not None
+            return task
+        except MotionError as e:
+            self.wait_since.pop(a.ee, None)
+            self._fail(item, k, str(e), None)
+            return self._skipped(item)
+
+    def _blocked(self, error: MotionError, a: Action) -> bool:
+        """Whether ``error`` says that the goal of ``a`` is taken only by robots or objects
+        that will move away: other mobile robots or arms, objects they hold, objects with
+        handling still to come (of a plan being executed; for single steps, only the objects
+        whose handling is running or queued: nothing else is sure to move)."""
+        if not error.cause.startswith(BLOCKED_CAUSES) or not error.contacts:
+            return False
+        ees, objs = self.scene.end_effectors, self.scene.objects
+        seen = set()
+        for contact in error.contacts:
+            for label in contact.rsplit(" (", 1)[0].split(" ~ "):
+                seen.add(label.split("/", 1)[0])
+        seen -= {a.ee, a.object}
+        if not seen:
+            return False
+        for name in seen:
+            if name in ees:
+                if not (ees[name].active or ees[name].kind == "mobile"):
+                    return False
+            elif name in objs:
+                holder = self.world.holder_of(name)
+                carried = holder is not None and (
+                    ees[holder].active or ees[holder].kind == "mobile"
+                )
+                goal = self.domain.object(name).goal
+                if not carried and (name in self.failed or self.state[name] == goal):
+                    return False
+                if not carried and self.plan is None and name not in self._handled():
+                    return False
+            else:
+                return False
+        return True
+
+    def _skipped(self, item: _Queued) -> _Task:
+        self.actions.append(ExecutedAction(item.action, self.t, self.t, skipped=True))
+        return _Task(item.action, -1, self.t, 0.0, skipped=True)
+
+    def _fail(self, item: _Queued, k: int, reason: str, rule: FailureRule | None) -> None:
+        """A motion of ``item`` failed: replan (plans), report the step (single steps), or
+        end the object's handling."""
+        a = item.action
+        text = f"{a} at {self.t:.2f} s: {reason}"
+        self._say(f"fail {text}")
+        if item.k is not None:  # a single step: its other actions are dropped
+            for q in self.queues.values():
+                for x in [x for x in q if x.action.object == a.object and x.k == item.k]:
+                    q.remove(x)
+            self.streams = [
+                deque(c for c in s if not any(x.action.object == a.object for x in c))
+                for s in self.streams
+            ]
+            step = self.steps[a.object][item.k]
+            self.finished.append(StepDone(a.object, replace(step, end=self.t), False, text))
+            return
+        if not self.replanning or k < 0 or len(self.replans) >= MAX_REPLANS:
+            self.failed[a.object] = text
+            return
+        self.history.setdefault(a.object, []).append(text)
+        if self.pending is None:
+            self.pending = _Failure(a.object, self.steps[a.object][k], text, rule)
+
+    def _add_retreat(self, task: _Task) -> None:
+        """After its handling time, the releasing arm draws its gripper back along the
+        conversion's retreat (backed off along the approach, then lifted, checked when
+        converted: :attr:`~mhandling.sim.grasp.cartesian.StepConversion.retreat`), so that the
+        object can be carried away without touching the fingers. The task ends when the
+        retreat does; a conversion without one gives none."""
+        ee = task.action.ee
+        planned = [r for r in self._conv(task.action.object, task.step_index).retreat if r.ee == ee]
+        if not planned or any(r.joints != planned[0].joints for r in planned):
+            return
+        joints = tuple(planned[0].joints)
+        qadr = self._qadr(joints)
+        path_q = np.vstack([self.world.joint_positions(qadr), *[np.asarray(r.q) for r in planned]])
+        traj = time_parameterize(JointPath(joints, path_q))
+        task.traj, task.qadr, task.delay = traj, qadr, task.duration
+        task.duration += traj.duration
+
+    def _start_move(self, a: Action, k: int, step: Step, t: float, group: int = -1) -> _Task:
+        conv = self._conv(a.object, k)
+        if not conv.ok:
+            raise MotionError(a.ee, f"step not convertible: {conv.reason}")
+        try:
+            cfg = conv.config(a.ee)
+        except KeyError:
+            return _Task(a, k, t, 0.0)  # nothing to move for this end-effector
+        info = self.scene.end_effectors[a.ee]
+        joints = tuple(cfg.joints)
+        qadr = self._qadr(joints)
+        q0 = self.world.joint_positions(qadr)
+        q1 = np.array(cfg.q, dtype=float)
+        if info.kind == "mobile" or joints[-1].endswith("base_yaw"):
+            q1[2] = q0[2] + math.remainder(q1[2] - q0[2], 2 * math.pi)
+        if float(np.max(np.abs(q1 - q0))) < SAME_Q:
+            return _Task(a, k, t, 0.0)
+        holds = self.world.holder_of(a.object) == a.ee
+        approach = getattr(self.world, "approach", None)  # physics: the fingers pass through
+        if approach is not None and info.active and not holds:
+            approach(a.object, a.ee)
+        if info.active:
+            path = plan_arm(
+                self.scene,
+                self.world.data,
+                a.ee,
+                q1,
+                q_start=q0,
+                held_object=a.object if holds else None,
+                take_object=None if holds else a.object,
+                seed=self.seed,
+            )
+            path = JointPath(joints, path.waypoints)
+        elif set(joints) == set(_base(a.ee)) and float(np.max(np.abs(q1 - q0))) < NUDGE:
+            path = JointPath(joints, np.vstack([q0, q1]))  # a nudge into place, no planning
+        elif set(joints) == set(_base(a.ee)):
+            q1 = np.array([q1[joints.index(j)] for j in _base(a.ee)])
+            self._check_heading(a.ee, q1)
+            view, exclude = self.base_view(a.ee, group)
+            if not a.loaded:  # the object it goes to take will sit on its tray
+                exclude = (*exclude, a.object)
+            try:
+                path = plan_base(self.scene, view, a.ee, q1, seed=self.seed, exclude=exclude)
+            except MotionError as e:
+                idle = self.idle_blockers(a.ee, e)
+                if not idle:
+                    raise
+                for other in idle:
+                    t = max(t, self.give_way(other, a, q1, view, exclude, t))
+                path = plan_base(self.scene, view, a.ee, q1, seed=self.seed, exclude=exclude)
+            order = [path.joints.index(j) for j in joints]
+            path = JointPath(joints, path.waypoints[:, order])
+        else:
+            path = JointPath(joints, np.vstack([q0, q1]))
+        traj = time_parameterize(path)
+        if set(joints) == set(_base(a.ee)):
+            self._check_crossing(a.ee, traj, qadr)
+        return _Task(a, k, t, traj.duration, traj, qadr)
+
+    # ---- mobile robots
+
+    def base_view(self, ee: str, group: int = -1) -> tuple[mujoco.MjData, tuple[str, ...]]:
+        """Where the scene stands for planning a base motion of ``ee``, and what to leave
+        out: a mobile robot already driving is an obstacle where it is halfway through its
+        drive (one giving way: where it parks); one about to drive in the same command
+        (``group``) is left out, and so are the objects on the trays of both and
+        of ``ee``."""
+        exclude = [o for o, h in self.world.holders.items() if h.ee == ee]
+        view = mujoco.MjData(self.scene.model)
+        view.qpos[:] = self.world.data.qpos
+        about = {
+            e
+            for e, q in self.queues.items()
+            if q and group >= 0 and q[0].group == group and q[0].action.type is ActionType.MOVE
+        }
+        driving = {e for e, task in self.running.items() if task.traj is not None}
+        for e in about | driving:
+            if e == ee or self.scene.end_effectors[e].kind != "mobile":
+                continue
+            task = self.running.get(e)
+            exclude += [o for o, h in self.world.holders.items() if h.ee == e]
+            if task is None or task.traj is None:
+                exclude.append(e)
+                continue
+            at = task.traj.sample((1.0 if task.parking else 0.5) * task.traj.duration)
+            for i, v in zip(task.qadr, at, strict=True):
+                view.qpos[i] = v
+        mujoco.mj_forward(self.scene.model, view)
+        return view, tuple(exclude)
+
+    def _radius(self, ee: str) -> float:
+        """The radius [m] of mobile robot ``ee``'s footprint."""
+        if ee not in self.radii:
+            fp = base_footprint(self.scene, self.world.data, ee, spacing=0.05)
+            self.radii[ee] = fp.radius
+        return self.radii[ee]
+
+    def _check_heading(self, ee: str, goal: np.ndarray) -> None:
+        """Refuse a base goal near where another mobile robot's running drive ends.
+
+        Raises:
+            MotionError: "the goal pose ..." naming that robot (so the move waits for it).
+        """
+        for e, task in self.running.items():
+            info = self.scene.end_effectors[e]
+            if e == ee or info.kind != "mobile" or task.traj is None or task.parking:
+                continue
+            end = task.traj.sample(task.traj.duration)
+            joints = list(task.traj.joints)
+            if not all(j in joints for j in _base(e)[:2]):
+                continue
+            xy = np.array([end[joints.index(j)] for j in _base(e)[:2]])
+            if float(np.linalg.norm(xy - goal[:2])) < self._radius(ee) + self._radius(e):
+                raise MotionError(
+                    ee,
+                    f"the goal pose ({goal[0]:.2f} m, {goal[1]:.2f} m) is where {e} is heading",
+                    (e,),
+                )
+
+    def _check_crossing(self, ee: str, traj: Trajectory, qadr: tuple[int, ...]) -> None:
+        """Refuse a drive of mobile robot ``ee`` starting now along ``traj`` (joints at
+        ``qadr``) that would meet another mobile robot on its running drive: both are sampled
+        every control step while both drive, their bodies checked for contacts deeper than
+        :data:`PENETRATION` (the run's own check). Its path was planned against where that
+        robot stands halfway (:meth:`base_view`), not against its motion.
+
+        Raises:
+            MotionError: "the goal pose ..." naming that robot (so the move waits for it).
+        """
+        model = self.scene.model
+        view: mujoco.MjData | None = None
+        for e, task in self.running.items():
+            info = self.scene.end_effectors[e]
+            if e == ee or info.kind != "mobile" or task.traj is None:
+                continue
+            if view is None:
+                view = mujoco.MjData(model)
+                view.qpos[:] = self.world.data.qpos
+            mine, theirs = list(qadr), list(task.qadr)
+            for s in np.arange(0.0, min(traj.duration, task.end - self.t) + 1e-9, self.dt):
+                view.qpos[mine] = traj.sample(float(s))
+                view.qpos[theirs] = task.traj.sample(float(self.t + s - task.start - task.delay))
+                mujoco.mj_kinematics(model, view)
+                mujoco.mj_collision(model, view)
+                for i in range(view.ncon):
+                    c = view.contact[i]
+                    pair = {geom_entity(model, c.geom1), geom_entity(model, c.geom2)}
+                    if c.dist < -PENETRATION and pair == {ee, e}:
+                        raise MotionError(
+                            ee,
+                            f"the goal pose is reached only across {e}'s drive "
+                            f"(they would meet in {s:.2f} s)",
+                            (e,),
+                        )
+
+    def idle(self, ee: str) -> bool:
+        """Whether mobile robot ``ee`` has no running and no queued action."""
+        info = self.scene.end_effectors.get(ee)
+        return (
+            info is not None
+            and info.kind == "mobile"
+            and ee not in self.running
+            and ee not in self.moving
+            and not self.queues.get(ee)
+        )
+
+    def idle_blockers(self, ee: str, error: MotionError) -> list[str]:
+        """The idle mobile robots on which the goal of ``ee``'s base motion failed."""
+        if not error.cause.startswith("the goal pose"):
+            return []
+        return [c for c in error.contacts if c != ee and self.idle(c)]
+
+    def give_way(
+        self,
+        ee: str,
+        a: Action,
+        goal: np.ndarray,
+        view: mujoco.MjData,
+        exclude: tuple[str, ...],
+        t: float,
+    ) -> float:
+        """Start the move of idle mobile robot ``ee`` to a parking pose out of the way of
+        ``a.ee``'s base motion to ``goal`` (see the module docstring), put it there in
+        ``view``, and return when it is parked [s].
+
+        Raises:
+            MotionError: No parking pose found.
+        """
+        scene, model = self.scene, self.scene.model
+        joints = tuple(_base(ee))
+        qadr = self._qadr(joints)
+        q0 = np.array([view.qpos[i] for i in qadr])
+        carried = tuple(o for o, h in self.world.holders.items() if h.ee == ee)
+        resolution = 0.05
+        spacing = resolution / math.sqrt(2)
+        fp = base_footprint(scene, view, ee, spacing=spacing)
+        grid = OccupancyGrid.from_scene(
+            scene,
+            view,
+            resolution=resolution,
+            exclude=(ee, *carried, *exclude),
+            z_band=(0.0, fp.height + BASE_HEADROOM),
+        )
+        # keep-out boxes (x0, y0, x1, y1): the waiting robot's goal footprint and the
+        # workspaces other end-effectors are heading to
+        c = PARK_CLEARANCE
+        pts = base_footprint(scene, view, a.ee, spacing=spacing).at(*goal)
+        boxes = [(*(pts.min(axis=0) - c), *(pts.max(axis=0) + c))]
+        heading = {a.workspace}
+        for e, task in self.running.items():
+            if e != ee and not task.parking and not task.skipped:
+                heading.add(task.action.workspace)
+        for e, queued in self.queues.items():
+            if e != ee:
+                heading |= {x.action.workspace for x in queued}
+        for w in sorted(heading):
+            box = scene.scenario.workspace(w).box
+            boxes.append((box.lo[0] - c, box.lo[1] - c, box.hi[0] + c, box.hi[1] + c))
+        keep_out = np.array(boxes)
+
+        def clear(p: np.ndarray) -> bool:
+            inside = (
+                (p[:, None, 0] >= keep_out[None, :, 0])
+                & (p[:, None, 1] >= keep_out[None, :, 1])
+                & (p[:, None, 0] <= keep_out[None, :, 2])
+                & (p[:, None, 1] <= keep_out[None, :, 3])
+            )
+            return not bool(inside.any())
+
+        tried = 0
+        for r in np.arange(PARK_STEP, PARK_RANGE + 1e-9, PARK_STEP):
+            for d in range(PARK_DIRECTIONS):
+                ang = 2 * math.pi * d / PARK_DIRECTIONS
+                x, y = q0[0] + r * math.cos(ang), q0[1] + r * math.sin(ang)
+                for yaw in (q0[2], q0[2] + 0.5 * math.pi, q0[2] - 0.5 * math.pi):
+                    p = fp.at(x, y, yaw)
+                    if not (grid.free(p) and clear(p)):
+                        continue
+                    tried += 1
+                    q = np.array([x, y, yaw])
+                    try:
+                        path = plan_base(scene, view, ee, q, seed=self.seed, grid=grid)
+                        parked = mujoco.MjData(model)
+                        parked.qpos[:] = view.qpos
+                        for i, v in zip(qadr, q, strict=True):
+                            parked.qpos[i] = v
+                        mujoco.mj_forward(model, parked)
+                        plan_base(scene, parked, a.ee, goal, seed=self.seed, exclude=exclude)
+                    except MotionError:
+                        if tried >= 20:
+                            raise MotionError(
+                                ee, f"no parking pose out of {a.ee}'s way ({tried} tried)"
+                            ) from None
+                        continue
+                    traj = time_parameterize(path)
+                    own = Action(ActionType.MOVE, ee, "", "", t, t)  # in no plan
+                    task = _Task(own, -1, t, traj.duration, traj, qadr, parking=True)
+                    self.running[ee] = task
+                    view.qpos[:] = parked.qpos
+                    mujoco.mj_forward(model, view)
+                    move = ParkingMove(
+                        ee,
+                        a.ee,
+                        t,
+                        task.end,
+                        (float(q0[0]), float(q0[1]), float(q0[2])),
+                        (float(x), float(y), float(path.goal[2])),
+                    )
+                    self.parking.append(move)
+                    self._say(f"park {move}")
+                    return task.end
+        raise MotionError(ee, f"no parking pose out of {a.ee}'s way within {PARK_RANGE:g} m")
+
+    # ---- ends of actions
+
+    def _finish(self, task: _Task) -> None:
+        if task.parking or task.skipped:
+            return
+        a, k = task.action, task.step_index
+        self.actions.append(ExecutedAction(a, task.start, task.end))
+        self.last_end[a.object] = task.end
+        steps = self.steps[a.object]
+        if a.type is ActionType.MOVE:
+            self.ee_ws[a.ee] = a.workspace
+            if not a.loaded or self.state[a.object].ee != a.ee:
+                return
+            step = steps[k]
+            if not step.is_transition:  # a displacement of its own
+                self._complete(a.object, k, task.end, task.direct)
+            elif k > 0:  # the approach with the object: the displacement before it is done
+                before = steps[k - 1]
+                if not before.is_transition and before.target.workspace == a.workspace:
+                    self.state[a.object] = before.target
+                    self.progress_k[a.object] = max(self.progress_k[a.object], k)
+            return
+        self.transfer_times[(a.object, k)].append(task.end)
+        self._transfer(task, task.end)
+
+    def _transfer(self, task: _Task, end: float) -> None:
+        """The object of transfer action ``task`` changes holder at ``end`` [s] (once per
+        transfer): when its first action ends, or when a releasing arm's handling time is
+        over and its retreat begins (the object stays behind)."""
+        a, k = task.action, task.step_index
+        key = (a.object, k)
+        if key in self.done_transfer:
+            return
+        self.done_transfer.add(key)
+        step = self.steps[a.object][k]
+        taker = step.target.ee
+        if self.scene.end_effectors[taker].active:
+            self.world.attach(a.object, taker, self.world.object_pose(a.object))
+        else:
+            conv = self._conv(a.object, k)
+            pose = conv.object_pose if conv.object_pose is not None else None
+            self.world.attach(a.object, taker, pose or self.world.object_pose(a.object))
+        start = min(self.transfer_times[key])
+        self.executed.setdefault(a.object, []).append(replace(step, start=start, end=end))
+        self._complete(a.object, k, end, task.direct)
+
+    def _complete(self, obj: str, k: int, end: float, direct: bool) -> None:
+        """Step ``k`` of ``obj`` has ended at ``end`` [s]; a single step is reported."""
+        step = self.steps[obj][k]
+        self.state[obj] = step.target
+        self.progress_k[obj] = max(self.progress_k.get(obj, 0), k + 1)
+        if direct:
+            self.finished.append(StepDone(obj, replace(step, end=end), True))
+
+    # ---- replanning
+
+    @property
+    def checker(self) -> Callable:
+        if self._checker is None:
+            from mhandling.sim.grasp.cartesian import make_checker
+
+            self._checker = make_checker(self.scene)
+        return self._checker
+
+    def _usable(self, spec: ObjectSpec) -> list[Arc]:
+        """The arcs of ``spec`` that no failure has removed."""
+        removed = self.removed.get(spec.name, set())
+        return [
+            a
+            for a in spec.arcs
+            if (a.source, a.target) not in removed
+            and a.source.ee not in self.broken
+            and a.target.ee not in self.broken
+        ]
+
+    def _plan_remaining(
+        self, names: list[str], arcs: Callable[[ObjectSpec], list[Arc]]
+    ) -> Plan | None:
+        """Plan ``names`` from their current states with the arcs ``arcs`` gives, from now."""
+        from mhandling.planning.planner import plan_domain
+
+        objects = [
+            replace(
+                self.domain.object(n),
+                release=0.0,
+                initial=self.state[n],
+                arcs=tuple(arcs(self.domain.object(n))),
+            )
+            for n in names
+        ]
+        ees = tuple(
+            replace(e, home=self.ee_ws.get(e.name)) if e.movable else e
+            for e in self.domain.end_effectors
+        )
+        domain = Domain(self.domain.scenario, ees, self.domain.workspaces, tuple(objects))
+        try:
+            return plan_domain(domain, self.planner, checker=self.checker)
+        except MhandlingError as e:
+            self._say(f"replan failed: {e}")
+            return None
+
+    def _replan(self, failure: _Failure) -> None:
+        """Algorithm 2: local, then global replanning after ``failure`` (module docstring)."""
+        self.pending = None
+        obj = failure.object
+        self.removed.setdefault(obj, set()).add(failure.step.key)
+        if failure.rule is not None and failure.rule.breaks_ee and failure.rule.ee:
+            self.broken.add(failure.rule.ee)
+        names = [
+            o.name
+            for o in self.domain.objects
+            if o.name in self.steps and o.name not in self.failed and self.state[o.name] != o.goal
+        ]
+        rest = {n: self.steps[n][self.progress_k[n] :] for n in names}
+        same = {s.source.ee for s in rest[obj]} | {s.target.ee for s in rest[obj]}
+
+        def local(spec: ObjectSpec) -> list[Arc]:
+            if spec.name == obj:
+                return [a for a in self._usable(spec) if {a.source.ee, a.target.ee} <= same]
+            keys = {s.key for s in rest[spec.name]}
+            return [a for a in spec.arcs if (a.source, a.target) in keys]
+
+        plan = None
+        for kind, arcs in (("local", local), ("global", self._usable)):
+            plan = self._plan_remaining(names, arcs)
+            ok = plan is not None and obj in {o.name for o in plan.planned}
+            reason = ""
+            if plan is not None and not ok:
+                reason = plan.object(obj).reason or "skipped"
+            elif plan is None:
+                reason = "the planner failed"
+            self.replans.append(
+                Replan(
+                    self.t,
+                    kind,
+                    obj,
+                    failure.reason,
+                    ok,
+                    tuple(names),
+                    plan.makespan if plan is not None and ok else math.inf,
+                    reason,
+                )
+            )
+            self._say(str(self.replans[-1]))
+            if ok:
+                break
+        for q in self.queues.values():
+            q.clear()
+        self.streams = []
+        self.convs.clear()
+        self.cursor.clear()
+        self.done_transfer.clear()
+        self.transfer_times.clear()
+        planned = {o.name: o for o in plan.planned} if plan is not None else {}
+        for n in names:
+            if n in planned:
+                self.steps[n] = list(planned[n].steps)
+                self.progress_k[n] = 0
+            else:
+                why = "no path after replanning" if n == obj else "skipped by the replan"
+                self.failed[n] = "; ".join([*self.history.get(n, []), why])
+        if plan is not None:
+            self.streams.append(self._stream(plan.commands, set(planned)))
+
+    def _stream(
+        self, commands: Iterable[Command], objects: set[str] | None
+    ) -> deque[tuple[_Queued, ...]]:
+        """The queued form of a plan's ``commands`` (their actions on ``objects`` only, when
+        given), split into independent parts when dispatching by dependencies."""
+        out: deque[tuple[_Queued, ...]] = deque()
+        for c in commands:
+            items = tuple(_Queued(a) for a in c.actions if objects is None or a.object in objects)
+            parts = _parts(items) if self.dispatch == "dependencies" else [items]
+            out.extend(p for p in parts if p)
+        return out
+
+
+# --------------------------------------------------------------------------- public
+
+
+def execute_kinematic(
+    scene: Scene,
+    plan: Plan,
+    *,
+    dt: float = 0.02,
+    seed: int = 0,
+    failures: Iterable[FailureRule] = (),
+    replan: bool = True,
+    progress: Callable[[float, str], None] | None = None,
+    on_step: Callable[[float, mujoco.MjData], None] | None = None,
+) -> RunReport:
+    """Execute ``plan``'s commands kinematically in ``scene`` (see the module docstring).
+
+    Args:
+        scene: The scene of the plan's scenario.
+        plan: The plan (its ``commands`` are executed).
+        dt: Control step [s].
+        seed: Seed of the motion planners and of the injected failures.
+        failures: Failures to inject.
+        replan: Replan after a failed motion (else the object's handling ends there).
+        progress: Called as ``progress(t, text)`` when an action starts or fails.
+        on_step: Called as ``on_step(t, data)`` at ``t = 0`` and after every control step.
+
+    Returns:
+        The :class:`RunReport`; an object that could not be delivered is listed undelivered
+        with its last pose and the reason.
+    """
+    ex = Executor(
+        scene,
+        dt=dt,
+        seed=seed,
+        failures=failures,
+        replan=replan,
+        progress=progress,
+        on_step=on_step,
+    )
+    return ex.execute(plan)
