@@ -3,8 +3,8 @@ change (``scripts/compare_outputs.py`` compares the folders; plans must be byte-
 
 Usage: ``python scripts/plan_outputs.py OUT_DIR`` with the checkout to measure first on
 ``PYTHONPATH``. Line factories (arms, mobile robots, conveyors) and the random domains of the
-tests, each planned with ``sipp`` and ``paper``, orders ``fifo`` and ``best``, timings ``late``
-and ``early``: 192 plans, about a minute.
+tests, each planned with ``sipp`` and ``paper``, timings ``late`` and ``early``, order ``fifo``
+(and ``best`` for queues of at most six objects).
 """
 
 from __future__ import annotations
@@ -37,16 +37,16 @@ def main() -> int:
     from tests.conftest import random_domain
 
     domains = {}
-    for seed in range(3):
+    for seed in range(5):
         domains[f"line-3-1-6-s{seed}"] = generate.line_factory(3, 1, 6, seed)
         domains[f"line-4-2-8-s{seed}"] = generate.line_factory(4, 2, 8, seed, grasps_per_ee=3)
         domains[f"line-4-1-8-c2-s{seed}"] = generate.line_factory(4, 1, 8, seed, n_conveyors=2)
-    for seed in range(3):
+    for seed in range(5):
         domains[f"random-s{seed}"] = random_domain(seed, 6)
     n = 0
     for name, domain in domains.items():
         for planner in ("sipp", "paper"):
-            for order in ("fifo", "best"):
+            for order in ("fifo", "best") if len(domain.objects) <= 6 else ("fifo",):
                 for timing in ("late", "early"):
                     plan = solve.solve(domain, planner, order, timing=timing)
                     text = jsonout.dumps(plan.to_json(), name)
