@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mhandling.errors import MhandlingError, PlanningError
+from mhandling.options import RUN_MODES, Dispatch, Mode
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -57,9 +58,6 @@ if TYPE_CHECKING:
 
 #: format tag of the run report
 RUN_FORMAT = "mhandling-run/1"
-#: the execution modes: joints set along their trajectories (the paper's kinematic simulation),
-#: or actuators and MuJoCo's dynamics (:mod:`mhandling.sim.worlds.physics`)
-MODES = ("kinematic", "physics")
 #: control step of the execution [s] (the physics mode steps MuJoCo in substeps of the model's
 #: timestep within it)
 DT = 0.02
@@ -92,16 +90,12 @@ class RunModeError(MhandlingError):
 
 def check_mode(mode: str) -> None:
     """Raise :class:`RunModeError` unless ``mode`` can be run."""
-    if mode not in MODES:
-        raise RunModeError(f"unknown mode {mode!r}; choose one of {', '.join(MODES)}")
+    Mode.parse(mode, RunModeError, among=RUN_MODES)
 
 
 def check_dispatch(dispatch: str) -> None:
     """Raise :class:`RunModeError` unless ``dispatch`` is a way of starting commands."""
-    from mhandling.sim.execution.executor import DISPATCH
-
-    if dispatch not in DISPATCH:
-        raise RunModeError(f"unknown dispatch {dispatch!r}; choose one of {', '.join(DISPATCH)}")
+    Dispatch.parse(dispatch, RunModeError)
 
 
 def run_scenario(
@@ -135,7 +129,7 @@ def run_scenario(
         The report (see the module docstring); ``json.dumps`` takes it as it is.
 
     Raises:
-        RunModeError: ``mode`` is not one of :data:`MODES`.
+        RunModeError: ``mode`` is not one of :data:`~mhandling.options.RUN_MODES`.
         FailureRuleError: A failure rule that can never fire in the scenario.
         OutputError: A plan that its JSON cannot hold (times beyond the microsecond).
     """
@@ -470,7 +464,7 @@ def _check_writable(path: Path) -> None:
 
 def bench_runs(
     scenarios: Mapping[str, Scenario],
-    modes: tuple[str, ...] = MODES,
+    modes: tuple[str, ...] = RUN_MODES,
     *,
     seed: int = 0,
     console: Console | None = None,
@@ -554,7 +548,6 @@ def bench_dispatch(
     from rich.console import Console as RichConsole
     from rich.table import Table
 
-    from mhandling.sim.execution.executor import DISPATCH
     from mhandling.sim.grasp.cartesian import plan_with_kinematics
     from mhandling.sim.render import ensure_gl
 
@@ -564,7 +557,7 @@ def bench_dispatch(
     for name, scenario in scenarios.items():
         planned = plan_with_kinematics(scenario)
         row: dict[str, Any] = {"scenario": name, "planned": planned[0].makespan}
-        for dispatch in DISPATCH:
+        for dispatch in Dispatch:
             report = _execute(
                 scenario, planned, mode, None, None, fps=None, width=None, height=None,
                 seed=seed, dispatch=dispatch,
@@ -579,17 +572,17 @@ def bench_dispatch(
     table = Table(title=f"Executed makespan \\[s] by dispatch ({mode} mode)")
     table.add_column("scenario", no_wrap=True)
     table.add_column("planned", justify="right")
-    for dispatch in DISPATCH:
+    for dispatch in Dispatch:
         table.add_column(dispatch, justify="right")
     table.add_column("ratio", justify="right")
     for r in rows:
         cells = [r["scenario"], f"{r['planned']:.1f}"]
-        for dispatch in DISPATCH:
+        for dispatch in Dispatch:
             d = r[dispatch]
             extra = "" if d["delivered"] == d["objects"] else f" ({d['delivered']}/{d['objects']})"
             extra += f" [red]{d['collisions']} coll.[/red]" if d["collisions"] else ""
             cells.append(f"{d['executed']:.1f}{extra}")
-        a, b = (r[d]["executed"] for d in DISPATCH)
+        a, b = (r[d]["executed"] for d in Dispatch)
         cells.append(f"{b / a:.2f}" if a > 0 else "-")
         table.add_row(*cells)
     (console or RichConsole()).print(table)

@@ -53,7 +53,7 @@ def test_dispatch_by_dependencies_delivers_sooner_and_collides_with_nothing(name
 
 def test_an_unknown_dispatch_is_refused() -> None:
     scene = build_scene(load_scenario(bundled_scenarios()["two_arms_one_mobile"]))
-    with pytest.raises(ExecutionError, match="dispatch must be one of"):
+    with pytest.raises(ExecutionError, match="unknown dispatch"):
         Executor(scene, dispatch="fastest")
     with pytest.raises(RunModeError, match="unknown dispatch 'fastest'"):
         run_scenario(load_scenario(bundled_scenarios()["two_arms_one_mobile"]), dispatch="fastest")

@@ -57,8 +57,8 @@ def test_cpsat_reaches_its_bound_on_fig8(
 @pytest.mark.parametrize(
     ("options", "fragment"),
     [
-        (["--order", "lifo"], "--order: unknown value 'lifo'"),
-        (["--planner", "gurobi"], "--planner: unknown value 'gurobi'"),
+        (["--order", "lifo"], "--order: unknown order 'lifo'"),
+        (["--planner", "gurobi"], "--planner: unknown planner 'gurobi'"),
         (["--planner", "cpsat", "--order", "best"], "--order applies to the sipp and paper"),
         (["--planner", "cpsat", "--kinematics"], "cannot use the kinematic check"),
         (["--order", "search", "--time-limit", "0"], "time limit must be a positive"),

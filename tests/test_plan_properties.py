@@ -24,11 +24,12 @@ import random
 
 import pytest
 
+from mhandling.options import QUEUE_PLANNERS
 from mhandling.planning.cpsat import plan_cpsat
 from mhandling.planning.domain import Domain
 from mhandling.planning.generate import line_factory
 from mhandling.planning.order import BEST_MAX, better, plan_ordered
-from mhandling.planning.planner import PLANNERS, plan_domain
+from mhandling.planning.planner import plan_domain
 from mhandling.plans.plan import Plan
 from mhandling.plans.validate import validate_plan
 from tests.conftest import random_domain
@@ -113,7 +114,7 @@ def _key(plan: Plan) -> tuple[int, float, float]:
 def check_factory(case: int) -> None:
     domain = factory(case)
     n = len(domain.objects)
-    for planner in PLANNERS:
+    for planner in QUEUE_PLANNERS:
         fifo = {
             t: _valid(plan_domain(domain, planner, timing=t), domain) for t in ("late", "early")
         }

@@ -176,7 +176,7 @@ def bench_plan(
 
     Args:
         sizes: Factories to plan, in order.
-        planners: Planners to run on each (see :data:`mhandling.planning.planner.PLANNERS`).
+        planners: Planners to run on each (see :data:`mhandling.options.QUEUE_PLANNERS`).
         seed: Seed of the generated factories.
         console: Where the tables go; a new rich console on standard output when ``None``.
     """

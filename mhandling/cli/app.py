@@ -24,6 +24,17 @@ from rich.markup import escape
 from rich.table import Table
 
 from mhandling.errors import InvalidPlanError, MhandlingError, PlanningError
+from mhandling.options import (
+    QUEUE_PLANNERS,
+    ROLLOUT_POLICIES,
+    Backend,
+    Option,
+    Order,
+    Planner,
+    PolicyName,
+    ReachOrientation,
+    Timing,
+)
 
 if TYPE_CHECKING:
     from mhandling.io.scenario import Scenario
@@ -77,11 +88,14 @@ TimingOpt = Annotated[
 ]
 
 
-def _check_choice(value: str, choices: tuple[str, ...], option: str) -> None:
-    if value not in choices:
-        raise PlanningError(
-            f"{option}: unknown value {value!r}; choose one of {', '.join(choices)}"
-        )
+def _check_choice(
+    value: str, kind: type[Option], option: str, among: tuple[Option, ...] | None = None
+) -> None:
+    """Raise :class:`PlanningError` naming ``option`` unless ``value`` is one of ``kind``."""
+    try:
+        kind.parse(value, PlanningError, among=among)
+    except PlanningError as exc:
+        raise PlanningError(f"{option}: {exc}") from None
 
 
 @app.command()
@@ -187,16 +201,15 @@ def plan(
     import time
 
     from mhandling.io.inputs import load_input
-    from mhandling.planning.order import BACKENDS, ORDERS, check_limits
-    from mhandling.planning.planner import TIMINGS
-    from mhandling.planning.solve import ALL_PLANNERS, solve
+    from mhandling.planning.order import check_limits
+    from mhandling.planning.solve import solve
     from mhandling.plans.commands import describe
     from mhandling.plans.validate import checked_json
 
-    _check_choice(planner, ALL_PLANNERS, "--planner")
-    _check_choice(order, ORDERS, "--order")
-    _check_choice(timing, TIMINGS, "--timing")
-    _check_choice(backend, BACKENDS, "--backend")
+    _check_choice(planner, Planner, "--planner")
+    _check_choice(order, Order, "--order")
+    _check_choice(timing, Timing, "--timing")
+    _check_choice(backend, Backend, "--backend")
     check_limits(1.0 if time_limit is None else time_limit, 1 if workers is None else workers)
     if planner == "cpsat" and kinematics:
         raise PlanningError("--kinematics: the cpsat planner cannot use the kinematic check")
@@ -317,7 +330,7 @@ def gantt(
 ) -> None:
     """Draw end-effector occupation over time: one row per end-effector, one colour per object."""
     from mhandling.io.inputs import load_input
-    from mhandling.planning.planner import PLANNERS, TIMINGS, plan_domain
+    from mhandling.planning.planner import plan_domain
     from mhandling.plans.gantt import gantt_chart
     from mhandling.plans.plan import load_plan_json
 
@@ -325,8 +338,8 @@ def gantt(
         dom = load_input(domain).domain
         result = load_plan_json(input)
     else:
-        _check_choice(planner, PLANNERS, "--planner")
-        _check_choice(timing, TIMINGS, "--timing")
+        _check_choice(planner, Planner, "--planner", QUEUE_PLANNERS)
+        _check_choice(timing, Timing, "--timing")
         dom = load_input(input).domain
         result = plan_domain(dom, planner, timing=timing)
     _write(output, lambda p: gantt_chart(result, dom, p))
@@ -484,7 +497,7 @@ def reach(
     """Sample an arm's reachable region and print the cuboid a scenario file uses."""
     from mhandling.sim.kinematics.ik import format_reach_yaml, reach_cuboid
 
-    _check_choice(orientation, ("top", "any"), "--orientation")
+    _check_choice(orientation, ReachOrientation, "--orientation")
     model, pose = _arm_of(arm)
     if not math.isnan(base[0]):
         pose = base
@@ -640,9 +653,9 @@ def rollout(
     written first; why on stderr)."""
     from rich.progress import Progress
 
-    from mhandling.policies.rollout import POLICIES, unfinished, write_rollouts
+    from mhandling.policies.rollout import unfinished, write_rollouts
 
-    _check_choice(policy, POLICIES, "--policy")
+    _check_choice(policy, PolicyName, "--policy", ROLLOUT_POLICIES)
     with Progress(console=err, transient=True) as bar:
         task = bar.add_task(f"{env} ({policy})", total=episodes)
         try:

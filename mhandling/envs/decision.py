@@ -32,9 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mhandling.errors import MhandlingError
+from mhandling.options import TIME_TOL
 from mhandling.planning.domain import Domain, State
-
-TOL = 1e-9  #: time tolerance [s] of the decision rules
 
 
 class EnumerationError(MhandlingError):
@@ -263,7 +262,7 @@ class DecisionCore:
 
     def _release_due(self) -> None:
         rel = self._releases
-        while rel and rel[0][0] <= self.t + TOL:
+        while rel and rel[0][0] <= self.t + TIME_TOL:
             _, i = rel.pop(0)
             if not self.moving[i] and not self.delivered[i]:
                 self.startable[self.state[i]] = True
@@ -277,7 +276,7 @@ class DecisionCore:
         assert b is not None
         tb = self.tb
         ok = self._ready[: tb.n_ee * tb.n_ws].reshape(tb.n_ee, tb.n_ws)  # a view, never pickled
-        np.less_equal(self.arrive, self.t + TOL, out=ok)
+        np.less_equal(self.arrive, self.t + TIME_TOL, out=ok)
         ok |= self._not_tracks
         ok &= (self.count < b.capacity)[:, None]
         return self._ready
@@ -301,13 +300,13 @@ class DecisionCore:
         e = tb.act_tgt_ee[k]
         if self.count[e] >= b.capacity[e]:
             return False
-        return not self.tracks[e] or bool(self.arrive[e, tb.act_ws[k]] <= self.t + TOL)
+        return not self.tracks[e] or bool(self.arrive[e, tb.act_ws[k]] <= self.t + TIME_TOL)
 
     def next_event(self) -> float:
         """Time [s] of the next event after now, ``inf`` when none is pending."""
         if self._next is not None:
             return self._next
-        t = self.t + TOL
+        t = self.t + TIME_TOL
         nxt = min(self._ends.values(), default=math.inf)
         if self._releases:
             nxt = min(nxt, self._releases[0][0])
@@ -373,7 +372,7 @@ class DecisionCore:
         self._next = None
         if self._releases:
             self._release_due()
-        done = [i for i, end in self._ends.items() if end <= until + TOL]
+        done = [i for i, end in self._ends.items() if end <= until + TIME_TOL]
         if not done:
             return 0
         tb = self.tb

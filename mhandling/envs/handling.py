@@ -69,13 +69,12 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from mhandling.envs.backends import Backend, make_backend
-from mhandling.envs.decision import TOL, Bound, DecisionCore, Enumeration, Tables
+from mhandling.envs.decision import Bound, DecisionCore, Enumeration, Tables
 from mhandling.envs.errors import EnvConfigError
 from mhandling.errors import InputError
+from mhandling.options import QUEUE_PLANNERS, TIME_TOL, Mode, Planner, RenderMode
 from mhandling.planning.domain import Domain
 
-MODES = ("abstract", "kinematic", "physics")
-RENDER_MODES = ("rgb_array", "human")
 #: ``info["end"]`` of an episode's last step -> how a summary says it ("ended ...")
 ENDS = {
     "delivered": "with every object delivered",
@@ -140,7 +139,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             draws are seeded by ``reset(seed=...)``.
     """
 
-    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 4}  # noqa: RUF012 (Env API)
+    metadata = {"render_modes": [str(m) for m in RenderMode], "render_fps": 4}  # noqa: RUF012 (Env API)
 
     def __init__(self, scenario: str = "two_arms_two_mobiles", **options: Any) -> None:
         EzPickle.__init__(self, scenario, **options)
@@ -179,26 +178,18 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
     ) -> None:
         """Check the arguments (those of :class:`HandlingEnv`) and build the spaces; raise
         :class:`EnvConfigError`."""
-        if mode not in MODES:
-            raise EnvConfigError(f"unknown mode {mode!r}; choose one of {', '.join(MODES)}")
-        if render_mode is not None and render_mode not in RENDER_MODES:
-            raise EnvConfigError(
-                f"unknown render_mode {render_mode!r}; choose one of {', '.join(RENDER_MODES)}"
-            )
+        Mode.parse(mode, EnvConfigError)
+        if render_mode is not None:
+            RenderMode.parse(render_mode, EnvConfigError)
         display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
         if render_mode == "human" and not display:
             raise EnvConfigError("render_mode 'human' needs a display (DISPLAY is not set)")
         # what this process can render (Gymnasium's checker tries every listed mode)
         self.metadata = {
-            "render_modes": list(RENDER_MODES) if display else ["rgb_array"],
+            "render_modes": [str(m) for m in RenderMode] if display else ["rgb_array"],
             "render_fps": 4,
         }
-        from mhandling.planning.planner import PLANNERS
-
-        if planner not in PLANNERS:
-            raise EnvConfigError(
-                f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}"
-            )
+        Planner.parse(planner, EnvConfigError, among=QUEUE_PLANNERS)
         if not domain.objects:
             raise EnvConfigError(f"{domain.scenario}: the scenario has no objects")
         if time_limit is None:
@@ -310,7 +301,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         stuck = False
         truncated = False
         if not terminated:
-            if core.t >= self.time_limit - TOL or self._steps >= self.max_steps:
+            if core.t >= self.time_limit - TIME_TOL or self._steps >= self.max_steps:
                 truncated = True
             elif not self._wait_possible():
                 stuck = not core.arc_mask().any()
@@ -364,7 +355,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             return "delivered"
         if stuck:
             return "stuck"
-        return "time_limit" if self.core.t >= self.time_limit - TOL else "step_limit"
+        return "time_limit" if self.core.t >= self.time_limit - TIME_TOL else "step_limit"
 
     def _failure(self) -> str:
         """The latest motion failure of the arcs masked since then, and how many others."""

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 
 from ortools.sat.python import cp_model
 
+from mhandling.options import TIME_TOL
 from mhandling.planning.bounds import lower_bound, time_on
 from mhandling.planning.domain import Arc, Domain, ObjectSpec, State
 from mhandling.planning.graph import object_graph
@@ -135,7 +136,7 @@ def plan_cpsat(
         info.bound = solver.best_objective_bound / SCALE
         plan = model.extract(solver)
         info.makespan = plan.makespan
-    if plan is None or (len(plan.skipped), plan.makespan - 1e-6) > (
+    if plan is None or (len(plan.skipped), plan.makespan - TIME_TOL) > (
         len(incumbent.skipped),
         incumbent.makespan,
     ):
@@ -413,7 +414,7 @@ class _Model:
             for a in o.arcs:
                 if a.source.ee == e and a.target.ee == e:
                     t = self.domain.travel_time(e, a.source.workspace, a.target.workspace)
-                    if a.duration < t - 1e-9:
+                    if a.duration < t - TIME_TOL:
                         self.info.exact = False
                         return
 

@@ -38,15 +38,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from mhandling.errors import PlanningError
+from mhandling.options import TIME_TOL, Backend, Order
 from mhandling.planning.bounds import lower_bound
 from mhandling.planning.domain import Arc, Domain, ObjectSpec
 from mhandling.planning.planner import Checker, QueuePlanner
 from mhandling.plans.plan import Plan
 
-ORDERS = ("fifo", "best", "search")
-BACKENDS = ("processes", "ray")
 BEST_MAX = 9  #: most objects for which ``best`` tries every order
-EPS = 1e-6
 
 #: (skipped objects, makespan [s], sum of delivery times [s]): smaller is better.
 Key = tuple[int, float, float]
@@ -161,9 +159,9 @@ def better(a: Key, b: Key) -> bool:
     """Whether ``a`` is strictly better than ``b`` (times compared to 1 µs)."""
     if a[0] != b[0]:
         return a[0] < b[0]
-    if abs(a[1] - b[1]) > EPS:
+    if abs(a[1] - b[1]) > TIME_TOL:
         return a[1] < b[1]
-    return a[2] < b[2] - EPS
+    return a[2] < b[2] - TIME_TOL
 
 
 @dataclass(frozen=True)
@@ -237,10 +235,8 @@ def order_search(
     opts = options if options is not None else SearchOptions()
     timing, checker, time_limit = opts.timing, opts.checker, opts.time_limit
     seed, workers, backend = opts.seed, opts.workers, opts.backend
-    if order not in ORDERS:
-        raise PlanningError(f"unknown order {order!r}; choose one of {', '.join(ORDERS)}")
-    if backend not in BACKENDS:
-        raise PlanningError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+    order = Order.parse(order, PlanningError)
+    backend = Backend.parse(backend, PlanningError)
     check_limits(time_limit, workers)
     n = len(domain.objects)
     if order == "best" and n > BEST_MAX:
@@ -304,7 +300,7 @@ def _best(
                 best_order, best_key = list(prefix), key
             return
         bound = max([key[1]] + [earliest[i] for i in rest])
-        if key[0] > best_key[0] or (key[0] == best_key[0] and bound >= best_key[1] - EPS):
+        if key[0] > best_key[0] or (key[0] == best_key[0] and bound >= best_key[1] - TIME_TOL):
             return  # nothing below can be strictly better
         for i in rest:
             dfs([*prefix, (i, 0.0, ())], [j for j in rest if j != i])
@@ -344,7 +340,7 @@ def _search(
     rng = random.Random(f"mhandling.planning.order/{seed}")
     orders = _Orders(domain, planner, timing, checker)
     n = len(domain.objects)
-    floor = lower_bound(domain).value + EPS  # no order can beat it: stop there
+    floor = lower_bound(domain).value + TIME_TOL  # no order can beat it: stop there
     best = _fifo(n)
     best_key = orders.evaluate(best)  # the FIFO incumbent
     for cand in _rules(domain):

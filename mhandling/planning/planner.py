@@ -31,19 +31,17 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from mhandling.errors import PlanningError
+from mhandling.options import QUEUE_PLANNERS, TIME_TOL, Planner, Timing
 from mhandling.planning.domain import Arc, Domain, ObjectSpec, State
 from mhandling.planning.graph import SearchGraph
 from mhandling.planning.search import SEARCHES, Found, Search, TimedPath
-from mhandling.planning.timeline import EPS, INF, Hold, Timeline, build_timelines
+from mhandling.planning.timeline import INF, Hold, Timeline, build_timelines
 from mhandling.plans.commands import merge_commands
 from mhandling.plans.plan import ObjectPlan, Plan, Status, Step, holds_of
 from mhandling.plans.validate import check_plan, checking
 
 #: ``checker(object, steps) -> rejected arc or None``.
 Checker = Callable[[ObjectSpec, tuple[Step, ...]], Arc | tuple[State, State] | None]
-
-PLANNERS = tuple(SEARCHES)
-TIMINGS = ("late", "early")
 
 
 @dataclass
@@ -196,10 +194,8 @@ class QueuePlanner:
         max_backtracks: int = 1000,
         check: bool | None = None,
     ) -> None:
-        if planner not in SEARCHES:
-            raise PlanningError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
-        if timing not in TIMINGS:
-            raise PlanningError(f"unknown timing {timing!r}; choose one of {', '.join(TIMINGS)}")
+        planner = Planner.parse(planner, PlanningError, among=QUEUE_PLANNERS)
+        timing = Timing.parse(timing, PlanningError)
         self.domain = domain
         self.planner = planner
         self.timing = timing
@@ -281,7 +277,7 @@ def _arrives_later(late: ObjectPlan, early: ObjectPlan) -> bool:
     """Whether ``late`` delivers its object later than ``early`` (or not at all)."""
     if early.delivered_at is None:
         return False
-    return late.delivered_at is None or late.delivered_at > early.delivered_at + EPS
+    return late.delivered_at is None or late.delivered_at > early.delivered_at + TIME_TOL
 
 
 def _reserve_initial_holds(domain: Domain, timelines: Mapping[str, Timeline]) -> None:
@@ -391,7 +387,7 @@ def shift_late(found: Found, timelines: Mapping[str, Timeline]) -> TimedPath:
                 t2, ws2 = next_take[arc.source.ee]
                 end = min(end, t2 - tl.travel(ws, ws2))
         new_tau = max(tau, end - arc.duration)
-        if new_tau - tau < EPS:
+        if new_tau - tau < TIME_TOL:
             new_tau = tau
         out[k] = (arc, new_tau)
         if arc.source.ee != arc.target.ee:

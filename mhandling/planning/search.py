@@ -33,9 +33,10 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from mhandling.options import TIME_TOL
 from mhandling.planning.domain import Arc, ObjectSpec, State
 from mhandling.planning.graph import SearchGraph
-from mhandling.planning.timeline import EPS, INF, Gap, Timeline
+from mhandling.planning.timeline import INF, Gap, Timeline
 
 #: A timed path: each arc with its start time [s].
 TimedPath = list[tuple[Arc, float]]
@@ -125,16 +126,16 @@ def sipp_search(
         stay = w_dur + leave[tid]  # the shortest hold of the taker, hand-on included
         for k2 in range(k, len(gaps_j)):
             gj = gaps_j[k2]
-            if gj.lo > latest + EPS:
+            if gj.lo > latest + TIME_TOL:
                 return
             if is_goal and gj.hi != INF:
                 continue
             tau = max(t, tl_j.start_for(gj, ws))
             if own is not None:
                 tau = max(tau, own[0] + tl_j.travel(own[1], ws))
-            if tau > latest + EPS or tau + w_dur > gj.hi + EPS:
+            if tau > latest + TIME_TOL or tau + w_dur > gj.hi + TIME_TOL:
                 continue
-            if not is_goal and tau + stay > gj.hi + EPS:
+            if not is_goal and tau + stay > gj.hi + TIME_TOL:
                 continue  # the taker could not hand it on before its gap closes: a dead end
             arrive = tau + w_dur
             heappush(heap, (arrive + h[tid], arrive, next(counter), (tid, gj.lo), (cur, k2, tau)))
@@ -145,7 +146,7 @@ def sipp_search(
         if cursor is not None:
             cur, k, tau = cursor
             advance(cur, k + 1)
-            if key in closed or t >= best.get(key, INF) - EPS:
+            if key in closed or t >= best.get(key, INF) - TIME_TOL:
                 continue
             best[key] = t
             arc = cur[1]
@@ -156,7 +157,7 @@ def sipp_search(
             released[key] = mine
             heappush(heap, (f, t, next(counter), key, None))
             continue
-        if key in closed or t > best[key] + EPS:
+        if key in closed or t > best[key] + TIME_TOL:
             continue
         closed.add(key)
         sid = key[0]
@@ -174,9 +175,9 @@ def sipp_search(
                 arrive = t + w_dur
                 nkey = (tid, gap.lo)
                 if (
-                    arrive <= gap.hi + EPS
+                    arrive <= gap.hi + TIME_TOL
                     and nkey not in closed
-                    and (arrive < best.get(nkey, INF) - EPS)
+                    and (arrive < best.get(nkey, INF) - TIME_TOL)
                 ):
                     best[nkey] = arrive
                     parents[nkey] = (key, arc, t)
@@ -185,7 +186,7 @@ def sipp_search(
                     heappush(heap, (arrive + h_t, arrive, next(counter), nkey, None))
                 continue
             latest = tl_i.end_for(gap, state.workspace) - w_dur  # holder keeps it until the end
-            if t > latest + EPS:
+            if t > latest + TIME_TOL:
                 continue
             tl_j = timelines[arc.target.ee]
             own = released[key].get(tl_j.ee.name) if tl_j.tracks_travel else None
@@ -229,7 +230,7 @@ def _paper_search(
     closed: set[State] = set()
     while heap:
         _, t, _, state = heapq.heappop(heap)
-        if state in closed or t > best[state] + EPS:
+        if state in closed or t > best[state] + TIME_TOL:
             continue
         closed.add(state)
         gap = hold_gap[state]
@@ -243,7 +244,7 @@ def _paper_search(
             w_dur = arc.duration
             if tgt.ee == state.ee:
                 tau, new_gap = t, gap
-                if tau + w_dur > gap.hi + EPS:
+                if tau + w_dur > gap.hi + TIME_TOL:
                     continue
             else:
                 ws = state.workspace
@@ -255,14 +256,14 @@ def _paper_search(
                     tau = _penalised_start(
                         tl_j, ws, max(tau, own[0] + tl_j.travel(own[1], ws)), hold
                     )
-                if tau + w_dur > tl_i.end_for(gap, ws) + EPS:
+                if tau + w_dur > tl_i.end_for(gap, ws) + TIME_TOL:
                     continue  # the holder would keep the object into one of its busy intervals
                 found = tl_j.gap_at(tau)
-                if found is None or tau + w_dur > found.hi + EPS:
+                if found is None or tau + w_dur > found.hi + TIME_TOL:
                     continue
                 new_gap = found
             arrive = tau + w_dur
-            if arrive < best.get(tgt, INF) - EPS:
+            if arrive < best.get(tgt, INF) - TIME_TOL:
                 best[tgt] = arrive
                 parents[tgt] = (state, arc, tau)
                 hold_gap[tgt] = new_gap

@@ -13,13 +13,12 @@ did not round (a bound over the plans of its model: simple paths, one visit per 
 from __future__ import annotations
 
 from mhandling.errors import PlanningError
+from mhandling.options import Order, Planner
 from mhandling.planning.bounds import lower_bound
 from mhandling.planning.domain import Domain
-from mhandling.planning.order import ORDERS, plan_ordered
-from mhandling.planning.planner import PLANNERS, Checker
+from mhandling.planning.order import plan_ordered
+from mhandling.planning.planner import Checker
 from mhandling.plans.plan import Plan
-
-ALL_PLANNERS = (*PLANNERS, "cpsat")
 
 
 def solve(
@@ -55,10 +54,8 @@ def solve(
         PlanningError: For an unknown or unsupported combination of options.
         InvalidPlanError: When checking, for an invalid plan (a bug of the planner).
     """
-    if planner not in ALL_PLANNERS:
-        raise PlanningError(f"unknown planner {planner!r}; choose one of {', '.join(ALL_PLANNERS)}")
-    if order not in ORDERS:
-        raise PlanningError(f"unknown order {order!r}; choose one of {', '.join(ORDERS)}")
+    planner = Planner.parse(planner, PlanningError)
+    order = Order.parse(order, PlanningError)
     if planner == "cpsat":
         if order != "fifo":
             raise PlanningError(

@@ -27,10 +27,10 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from mhandling.options import TIME_TOL
 from mhandling.planning.domain import EndEffector
 
 INF = math.inf
-EPS = 1e-9  #: slack [s] of time comparisons in the planners (rounding, not tolerance)
 
 #: ``travel(source, target) -> seconds``; ``source`` ``None`` means "anywhere" (0 s).
 TravelFn = Callable[[str | None, str], float]
@@ -222,13 +222,13 @@ class Timeline:
         return None
 
     def gap_holding(self, start: float, end: float) -> Gap | None:
-        """The gap that a hold over ``[start, end)`` [s] lies in, up to :data:`EPS` at either
+        """The gap that a hold over ``[start, end)`` [s] lies in, up to :data:`TIME_TOL` at either
         end (a start computed as ``end - duration`` can fall a rounding step before ``lo``);
         ``None`` when there is none."""
         gaps = self.gaps
-        i = bisect.bisect_left(self._gap_his, start - EPS)
+        i = bisect.bisect_left(self._gap_his, start - TIME_TOL)
         for gap in gaps[i : i + 2]:
-            if gap.lo <= start + EPS and end <= gap.hi + EPS:
+            if gap.lo <= start + TIME_TOL and end <= gap.hi + TIME_TOL:
                 return gap
         return None
 

@@ -20,10 +20,9 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+from mhandling.options import TIME_TOL
 from mhandling.planning.domain import Domain
 from mhandling.plans.plan import Action, ActionType, Command, ObjectPlan, Status, holds_of
-
-TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -60,7 +59,7 @@ def merge_commands(domain: Domain, objects: Iterable[ObjectPlan]) -> tuple[Comma
     def empty_move(ee: str, obj: str, ws: str, take: float) -> Action:
         prev_ws = ees[ee].home
         for t, w in releases.get(ee, ()):
-            if t <= take + TOL:
+            if t <= take + TIME_TOL:
                 prev_ws = w
             else:
                 break
@@ -122,7 +121,7 @@ def merge_commands(domain: Domain, objects: Iterable[ObjectPlan]) -> tuple[Comma
     commands: list[Command] = []
     current: list[_Group] = []
     for g in groups:
-        if current and g.end - current[0].end > TOL:
+        if current and g.end - current[0].end > TIME_TOL:
             commands.append(_command(len(commands) + 1, current))
             current = []
         current.append(g)

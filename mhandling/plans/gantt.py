@@ -26,6 +26,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Polygon, Rectangle
 
+from mhandling.options import TIME_TOL
 from mhandling.planning.domain import Domain
 from mhandling.planning.timeline import INF, Hold
 from mhandling.plans.plan import Plan, Status, holds_of
@@ -34,7 +35,6 @@ DPI = 150
 WIDTH = 13.0  #: figure width [in]
 LEGEND_MAX = 20  #: objects named in the legend at most
 PAD = 0.12  #: free space [row units] above and below the lanes of a row
-TOL = 1e-9
 TRAVEL_GREY = "0.6"
 
 Rgb = tuple[float, float, float]
@@ -58,7 +58,7 @@ class _Row:
     def lane_at(self, obj: str, t: float) -> int | None:
         """Lane of the hold of ``obj`` that contains time ``t`` [s]."""
         for h, lane in self.holds:
-            if h.object == obj and h.start - TOL <= t < h.end:
+            if h.object == obj and h.start - TIME_TOL <= t < h.end:
                 return lane
         return None
 
@@ -224,7 +224,7 @@ def _lanes(holds: list[Hold]) -> tuple[tuple[Hold, int], ...]:
     out = []
     for h in sorted(holds, key=lambda h: (h.start, h.end, h.object)):
         for lane, t in enumerate(free_at):
-            if t <= h.start + TOL:
+            if t <= h.start + TIME_TOL:
                 free_at[lane] = h.end
                 break
         else:

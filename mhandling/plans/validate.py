@@ -47,11 +47,11 @@ from dataclasses import dataclass
 
 from mhandling.errors import InputError, InvalidPlanError, OutputError
 from mhandling.io import jsonout
+from mhandling.options import TIME_TOL
 from mhandling.planning.domain import Domain, ObjectSpec, State
 from mhandling.planning.timeline import INF, Hold
 from mhandling.plans.plan import ObjectPlan, Plan, Status, Step, holds_of, plan_from_json
 
-TOL = 1e-6
 #: how a skip reason names the arcs the kinematic check rejected (mhandling.planning.planner)
 REJECTED = "once the arcs rejected by the checker are removed ("
 #: a skip reason for an object of more arcs than the checker may reject
@@ -296,7 +296,7 @@ def _check_path(name: str, steps: tuple[Step, ...], domain: Domain) -> list[str]
         errors.append(
             f"{name}: last step ends at {steps[-1].target}, not at the goal state {obj.goal}"
         )
-    if steps[0].start < obj.release - TOL:
+    if steps[0].start < obj.release - TIME_TOL:
         errors.append(
             f"{name}: starts at {fmt(steps[0].start)}, before its release at {fmt(obj.release)}"
         )
@@ -305,7 +305,7 @@ def _check_path(name: str, steps: tuple[Step, ...], domain: Domain) -> list[str]
         label = f"{name}: step {k + 1} ({step.source} -> {step.target})"
         if arc is None:
             errors.append(f"{label} is not an arc of the object's graph")
-        elif not math.isclose(step.end - step.start, arc.duration, abs_tol=TOL):
+        elif not math.isclose(step.end - step.start, arc.duration, abs_tol=TIME_TOL):
             errors.append(
                 f"{label} lasts {fmt(step.end - step.start)} s, its arc {fmt(arc.duration)} s"
             )
@@ -313,7 +313,7 @@ def _check_path(name: str, steps: tuple[Step, ...], domain: Domain) -> list[str]
             prev = steps[k - 1]
             if prev.target != step.source:
                 errors.append(f"{label} does not start where step {k} ended ({prev.target})")
-            if step.start < prev.end - TOL:
+            if step.start < prev.end - TIME_TOL:
                 errors.append(
                     f"{label} starts at {fmt(step.start)}, before step {k} ends at {fmt(prev.end)}"
                 )
@@ -325,7 +325,7 @@ def _check_capacity(ee: str, capacity: int, holds: list[Hold]) -> list[str]:
     for h in holds:
         events.append((h.start, 1))
         if h.end < INF:
-            events.append((h.end - TOL, -1))  # releases come first at one instant
+            events.append((h.end - TIME_TOL, -1))  # releases come first at one instant
     events.sort()
     errors = []
     count = 0
@@ -343,7 +343,7 @@ def _check_travel(domain: Domain, ee: str, home: str | None, holds: list[Hold]) 
     for h in holds:
         if not h.initial and free_at < INF and h.take_ws is not None:
             need = domain.travel_time(ee, free_ws, h.take_ws)
-            if h.start < free_at + need - TOL:
+            if h.start < free_at + need - TIME_TOL:
                 where = f" in {free_ws}" if free_ws is not None else ""
                 errors.append(
                     f"{ee}: takes {h.object} at {fmt(h.start)} in {h.take_ws}, but was free at "

@@ -26,10 +26,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from mhandling.options import TIME_TOL
 from mhandling.plans.plan import Plan
 
 #: A planned start counts as due when the clock is within this many seconds of it.
-DUE_TOL = 1e-6
 
 
 class ExpertPolicy:
@@ -92,7 +92,7 @@ class ExpertPolicy:
         if core.moving[i] or k != core.n_steps[i]:
             return int(base.wait_action)
         if base.backend.timed:
-            return action if start <= core.t + DUE_TOL else int(base.wait_action)
+            return action if start <= core.t + TIME_TOL else int(base.wait_action)
         if self._issued == (p, core.t) or not base.action_masks()[action]:
             return int(base.wait_action)  # not allowed, or failed at this instant: wait first
         self._issued = (p, core.t)

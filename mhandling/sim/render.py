@@ -29,7 +29,6 @@ import os
 import sys
 
 #: MUJOCO_GL values this module knows, in the order the fallback tries them.
-BACKENDS: tuple[str, ...] = ("egl", "osmesa")
 
 
 def ensure_gl(backend: str = "egl") -> str:
@@ -79,6 +78,7 @@ import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
 from mhandling.errors import MhandlingError  # noqa: E402
+from mhandling.options import GLBackend  # noqa: E402
 
 OVERVIEW_CAMERA = "overview"  #: the camera of generated scenes (see mhandling.sim.scene.names)
 VISIBLE_GEOM_GROUPS = (0, 1, 2)  #: geom groups drawn; 3 holds the collision geoms
@@ -170,7 +170,7 @@ def render_frame(
     except _NoContext as exc:
         failures[f"{active_gl() or os.environ.get('MUJOCO_GL', '')} (this process)"] = str(exc)
     here = active_gl()
-    for backend in BACKENDS:
+    for backend in GLBackend:
         if backend == here:
             continue
         try:

@@ -24,6 +24,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+from mhandling.options import TIME_TOL
 from mhandling.sim import render  # first: it chooses MUJOCO_GL before mujoco is imported
 
 # isort: split
@@ -41,7 +42,6 @@ WIDTH, HEIGHT = 640, 480
 #: side [pixels] of the shadow map the recorder renders with
 SHADOW_SIZE = 1024
 #: slack [s] when comparing a step's time with a frame's
-_EPS = 1e-6
 
 
 class VideoRecorder:
@@ -119,10 +119,10 @@ class VideoRecorder:
 
     def __call__(self, t: float, data: mujoco.MjData) -> None:
         """The ``on_step`` hook: write every frame due at simulated time ``t`` [s]."""
-        if t + _EPS < self.frames / self.fps:
+        if t + TIME_TOL < self.frames / self.fps:
             return
         pixels = self.render(data)
-        while self.frames / self.fps <= t + _EPS:  # a step longer than a frame repeats it
+        while self.frames / self.fps <= t + TIME_TOL:  # a step longer than a frame repeats it
             self._writer.append_data(pixels)
             self.frames += 1
         self.last_time = t
@@ -163,7 +163,7 @@ class VideoRecorder:
 
 def expected_frames(duration: float, fps: float) -> int:
     """Frames that a run of ``duration`` simulated seconds gives at ``fps``."""
-    return int(duration * fps + _EPS) + 1
+    return int(duration * fps + TIME_TOL) + 1
 
 
 def frame_sheet(

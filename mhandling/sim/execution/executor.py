@@ -111,6 +111,7 @@ import mujoco
 import numpy as np
 
 from mhandling.errors import MhandlingError
+from mhandling.options import TIME_TOL, Dispatch
 from mhandling.planning.domain import Arc, Domain, ObjectSpec, State
 from mhandling.plans.plan import Action, ActionType, Command, Plan, Step, holds_of
 from mhandling.sim.execution.failures import FailureInjector, FailureRule, check_rules
@@ -152,7 +153,6 @@ NUDGE = 0.01
 #: motion errors that a move waits out when only movers cause them (:meth:`Executor._blocked`)
 BLOCKED_CAUSES = ("the goal", "the start pose")
 #: how the commands of a plan are dispatched (see :class:`Executor`)
-DISPATCH = ("commands", "dependencies")
 #: handling time [s] of a grasp or ungrasp whose arc has no duration
 DEFAULT_HANDLING = 1.0
 #: a move whose goal is taken by a robot or an object that will move away waits, trying again
@@ -468,7 +468,7 @@ class Executor:
         dispatch: ``"commands"`` (the paper's rule: a command starts once every earlier one
             has started) or ``"dependencies"`` (each command is split into its independent
             parts, hand-overs that share no end-effector and no object, and a part waits only
-            for the earlier parts that share one with it; see :data:`DISPATCH`).
+            for the earlier parts that share one with it; see :class:`~mhandling.options.Dispatch`).
         checker: The arc checker used to replan (default: the kinematic check of the scene).
         progress: Called as ``progress(t, text)`` when an action starts, is skipped or fails,
             a robot gives way, a collision is seen, a replan is made.
@@ -499,9 +499,7 @@ class Executor:
         )
         self.replanning = replan
         self.planner = planner
-        if dispatch not in DISPATCH:
-            raise ExecutionError(f"dispatch must be one of {', '.join(DISPATCH)}, not {dispatch!r}")
-        self.dispatch = dispatch
+        self.dispatch = Dispatch.parse(dispatch, ExecutionError)
         self._checker = checker
         self.progress = progress
         self.on_step = on_step
@@ -705,7 +703,7 @@ class Executor:
         while changed:
             changed = False
             for ee, task in list(self.running.items()):
-                if task.end <= self.t + 1e-9:
+                if task.end <= self.t + TIME_TOL:
                     del self.running[ee]
                     self._finish(task)
                     changed = True
@@ -721,7 +719,7 @@ class Executor:
                     continue
                 if self.pending is not None and not self._completes_transfer(q[0]):
                     continue
-                if self.retry_at.get(ee, -1.0) > self.t + 1e-9:
+                if self.retry_at.get(ee, -1.0) > self.t + TIME_TOL:
                     continue
                 item = q.popleft()
                 started = self._start(item)
@@ -786,7 +784,7 @@ class Executor:
         self.nsteps += 1
         for task in list(self.running.values()):
             retreats = task.delay > 0 and task.action.type is ActionType.UNGRASP
-            if retreats and self.t >= task.start + task.delay - 1e-9:  # the arm draws back
+            if retreats and self.t >= task.start + task.delay - TIME_TOL:  # the arm draws back
                 self._transfer(task, task.start + task.delay)
         for task in self.running.values():
             if task.traj is not None:
@@ -1251,7 +1249,7 @@ class Executor:
                 view = mujoco.MjData(model)
                 view.qpos[:] = self.world.data.qpos
             mine, theirs = list(qadr), list(task.qadr)
-            for s in np.arange(0.0, min(traj.duration, task.end - self.t) + 1e-9, self.dt):
+            for s in np.arange(0.0, min(traj.duration, task.end - self.t) + TIME_TOL, self.dt):
                 view.qpos[mine] = traj.sample(float(s))
                 view.qpos[theirs] = task.traj.sample(float(self.t + s - task.start - task.delay))
                 mujoco.mj_kinematics(model, view)

@@ -93,6 +93,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from mhandling.options import TIME_TOL
 from mhandling.sim.collision import set_collision_fields
 from mhandling.sim.grasp.cartesian import Pose
 from mhandling.sim.motion.planning import MotionError
@@ -475,7 +476,7 @@ class PhysicsWorld(KinematicWorld):
             dofs.append(int(model.jnt_dofadr[model.joint(info.joint).id]))
         need = max(1, math.ceil(REST_TIME / dt - 1e-9))
         quiet = steps = 0
-        while steps * dt < max_time - 1e-9:
+        while steps * dt < max_time - TIME_TOL:
             self.step(dt)
             steps += 1
             at_rest = all(
