@@ -1,31 +1,9 @@
 """One validated reading of every input file: the limits, the parsers and the typed checks.
 
-Every reader of an input format (scenario YAML, domain JSON, plan JSON, configuration
-database) goes through this module before it looks at a value:
-
-1. :func:`read_text` refuses a file larger than :data:`MAX_FILE_BYTES` (a scenario:
-   :data:`MAX_SCENARIO_BYTES`) before reading it, and one that is not UTF-8 text. A database
-   is at most :data:`MAX_DB_BYTES`; its rows get the checks of 4.
-2. :func:`load_yaml` parses with libyaml's C loader (``yaml.CSafeLoader``) when PyYAML has it,
-   refuses a key repeated in one mapping (naming the line of both), more than
-   :data:`MAX_ALIASES` uses of aliases, and integers of more than :data:`MAX_DIGITS` digits.
-   :func:`load_json` refuses ``NaN`` and ``Infinity``, the same long integers, and nesting
-   that Python's parser cannot follow.
-3. :func:`check_tree` walks the parsed document once: at most :data:`MAX_DEPTH` levels,
-   :data:`MAX_ITEMS` entries in a list or mapping, :data:`MAX_VALUES` values in all (YAML
-   aliases expanded), text of at most :data:`MAX_TEXT` characters without lone surrogates,
-   finite numbers of magnitude at most :data:`MAX_NUMBER`, and nothing but mappings, lists,
-   text, numbers, booleans and null (no dates, sets or binary).
-4. :class:`Reader` is what the format readers use then: typed accessors with the ranges of
-   the fields (names of at most :data:`MAX_NAME` printable characters, durations in
-   ``[0, MAX_TIME]``, coordinates within :data:`MAX_COORD`, capacities up to
-   :data:`MAX_CAPACITY`), raising the format's :class:`~mhandling.errors.InputError` as
-   ``FILE: ENTRY: PROBLEM``.
-
-The limits are the ones the README's bad-input paragraph lists; they lie far beyond any real
-factory (the bundled scenarios are 3 to 7 kB and six levels deep, with names of a few words)
-and keep every reader linear in the size of its file. An error quotes at most a
-short excerpt of a value (:func:`mhandling.errors.excerpt`).
+:func:`read_text` (size, UTF-8), :func:`load_yaml` and :func:`load_json` (strict parsers),
+:func:`check_tree` (depth, sizes, text and numbers of a parsed document) and :class:`Reader`
+(typed accessors that raise the format's :class:`~mhandling.errors.InputError` as
+``FILE: ENTRY: PROBLEM``). The limits are the ``MAX_*`` constants. See docs/formats.md#limits.
 """
 
 from __future__ import annotations
@@ -313,7 +291,11 @@ def _entry(path: Sequence[Any]) -> str:
 
 def check_tree(data: Any, source: str, error: type[InputError]) -> None:
     """Raise ``error(source, ENTRY, PROBLEM)`` unless the parsed document ``data`` keeps the
-    limits of depth, sizes, text and numbers (see the module docstring)."""
+    limits: at most :data:`MAX_DEPTH` levels, :data:`MAX_ITEMS` entries in a list or mapping,
+    :data:`MAX_VALUES` values in all (YAML aliases expanded), text of at most :data:`MAX_TEXT`
+    characters without lone surrogates, finite numbers of magnitude at most
+    :data:`MAX_NUMBER`, and nothing but mappings, lists, text, numbers, booleans and null (no
+    dates, sets or binary)."""
     budget = [MAX_VALUES]
     try:
         _walk(data, 0, budget)

@@ -1,11 +1,9 @@
 """The configuration database: a scenario compiled into SQLite (``GetInformationFromDB``).
 
-Like the original framework, every planning fact is a row: objects, end-effectors (with their
-movable flag), workspaces (with their box, centre and adjacency), grasps, reachability, grasp
-transitions (with their duration), displacements and empty travel. The planner reads its
-:class:`~mhandling.planning.domain.Domain` from these tables only, so a new robot or object type is
-a
-matter of data. Durations are in seconds, lengths in metres.
+:func:`compile_scenario` writes one, :func:`open_database` refuses a file that is not ours, and
+:func:`load_domain_db` (:func:`domain_from_db`) reads the
+:class:`~mhandling.planning.domain.Domain` from its tables only. Durations in seconds, lengths
+in metres. See docs/scenarios.md#the-configuration-database.
 """
 
 from __future__ import annotations

@@ -1,8 +1,7 @@
-"""The INPUT argument of the command line: a bundled scenario name, a scenario YAML file, a
-compiled configuration database, or a domain JSON file. Each becomes a
-:class:`~mhandling.planning.domain.Domain` (and a :class:`~mhandling.io.scenario.Scenario` when
-there is
-one)."""
+"""The one input loader: :func:`load_input` turns the INPUT argument of the command line (a
+bundled scenario name, a scenario YAML file, a compiled configuration database or a domain
+JSON file) into a :class:`~mhandling.planning.domain.Domain`, with its
+:class:`~mhandling.io.scenario.Scenario` when there is one."""
 
 from __future__ import annotations
 

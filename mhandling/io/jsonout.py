@@ -1,8 +1,9 @@
-"""Strict JSON output: every file mhandling writes is JSON as RFC 8259 defines it, with no
-``NaN`` or ``Infinity`` (which Python's :mod:`json` writes by default and other readers refuse).
+"""Strict JSON output: every file mhandling writes is RFC 8259 JSON, without ``NaN`` or
+``Infinity`` (which Python's :mod:`json` writes by default and other readers refuse).
 
 :func:`dumps` finds a non-finite number before anything is written and raises
-:class:`~mhandling.errors.OutputError` naming its entry (``objects[2].steps[0].end``).
+:class:`~mhandling.errors.OutputError` naming its entry (``objects[2].steps[0].end``);
+:func:`write` writes a file. See docs/formats.md#output.
 """
 
 from __future__ import annotations

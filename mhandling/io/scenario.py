@@ -1,46 +1,9 @@
-"""Scenario files: a factory and its queue of objects, described in YAML.
+"""Scenario files (``format: mhandling-scenario/1``): a factory and its queue of objects in YAML.
 
-A scenario (``format: mhandling-scenario/1``) has these sections; lengths in metres, times in
-seconds, speeds in metres per second, angles in degrees:
-
-``object_types``
-    ``NAME: {model, grasps: {GRASP: [FACE, ...]}, orientations: {GRASP: [roll, pitch, yaw]},
-    approaches: {GRASP: {direction, closing, point, tilt}}}``: the grasps an object of this
-    type admits and the faces of the object each one covers, how an object resting on a
-    surface with a grasp is turned (for the scene; default upright), and, optionally, how a
-    gripper takes it with an active grasp (see :class:`GraspApproach`; by default from the
-    faces the grasp covers). Two grasps can be exchanged (a grasp
-    transition) when they cover disjoint faces and at least one end-effector grasps actively.
-``end_effectors``
-    A list of ``{name, kind, model, base: [x, y, z, yaw] (or a list of such poses for a
-    non-movable end-effector made of several pieces), capacity, movable, active, speed,
-    empty_speed, move_overhead, handling_time, reach: [{min, max}, ...], home, routes,
-    grasps: {TYPE: [GRASP, ...]}}``. ``kind`` is one of :data:`KINDS`; ``movable`` and
-    ``active`` default by kind. ``reach`` approximates the reachable region by cuboids.
-    ``home`` (movable only) is a workspace name or a point. ``length`` sets a conveyor belt's
-    length [m] in the scene. ``routes`` (optional) restricts
-    displacements to the listed ``[from, to]`` workspace pairs (one-way belts).
-``workspaces``
-    Either a list of ``{name, region: {min, max}, reached_by: [...]}`` (``reached_by``
-    defaults to the end-effectors whose reach contains the region's centre) or
-    ``{derive: true, names: {NAME: [x, y, z]}}``: the regions where two or more reachable
-    cuboids overlap, one of them of an active end-effector, named ``w1, w2, ...`` by their
-    centres along x, or by the name of a point
-    they contain.
-``exchanges`` (optional)
-    ``{allow: [[EE.GRASP, EE.GRASP], ...], deny: [...]}`` to add or remove grasp pairs.
-``objects``
-    The queue, in order: ``{name, type, release, initial: STATE, goal: STATE}`` with
-    ``STATE = {ee, grasp, workspace}`` or ``{ee, grasp, position: [x, y, z]}`` (the workspace
-    containing the position among those the end-effector reaches: ``CartesianToGraph``).
-
-Durations estimated from the data (the ``W_ij`` of the paper):
-
-* displacement of end-effector ``e`` between workspaces ``a`` and ``b``:
-  ``move_overhead + d(a, b) / speed``, with ``d`` the distance between workspace centres (in
-  the floor plane for mobile robots);
-* empty travel: the same with ``empty_speed``;
-* grasp transition from ``e_i`` to ``e_j``: ``handling_time(e_i) + handling_time(e_j)``.
+:func:`load_scenario` reads and checks one into a :class:`Scenario` (sections
+``object_types``, ``end_effectors``, ``workspaces``, ``exchanges``, ``objects``);
+:meth:`Scenario.move_time` estimates a move's duration ``W_ij``. Lengths in metres, times in
+seconds, speeds in m/s, angles in degrees. See docs/scenarios.md#scenario-files.
 """
 
 from __future__ import annotations
@@ -198,7 +161,9 @@ class Scenario:
         return ee in self.workspace(ws).reached_by
 
     def move_time(self, ee: EESpec, a: str, b: str, *, loaded: bool = True) -> float:
-        """Estimated duration [s] of a move of ``ee`` from workspace ``a`` to ``b``."""
+        """Estimated duration [s] of a move of ``ee`` from workspace ``a`` to ``b``:
+        ``move_overhead + d(a, b) / speed`` (``empty_speed`` unless ``loaded``), with ``d`` the
+        distance between the workspace centres (in the floor plane for mobile robots)."""
         d = distance(
             self.workspace(a).box.centre,
             self.workspace(b).box.centre,
