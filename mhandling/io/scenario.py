@@ -77,7 +77,7 @@ class ObjectType:
 
 @dataclass(frozen=True)
 class EESpec:
-    """One end-effector of a scenario (see the module docstring for the fields' meaning)."""
+    """One end-effector of a scenario (the fields' meaning: docs/scenarios.md#scenario-files)."""
 
     name: str
     kind: str

@@ -1,22 +1,9 @@
 """Lower bounds on the makespan of a queue, valid for every planner and every queue order.
 
-Two bounds, both ignoring empty travel (rule V3), so both are valid for any plan that keeps
-rules V1 and V2:
-
-Objects that cannot reach their goal at all are left out (a plan skips them).
-
-* **path**: an object cannot arrive before its release plus its own shortest path from its
-  initial state to its goal (static arc durations, no other object).
-* **end-effector**: the objects whose every path passes through end-effector ``e`` (neither
-  their initial nor their goal holder) each hold it at least for ``p``, the least total
-  duration of the arcs that touch ``e`` on a path to the goal (:func:`time_on`); the
-  earliest such transition can start at the object's release plus its shortest path to it
-  (the head ``r``) and after the last one the object still needs its shortest path to the goal
-  (the tail ``q``). For a capacity ``c`` and every set ``S`` of those objects released at or
-  after some head, ``makespan >= min r + sum p / c + min q`` over ``S`` (the one-machine bound
-  with heads and tails, divided over ``c`` places).
-
-:func:`lower_bound` returns the larger of the two with what it came from. Times are in seconds.
+:func:`lower_bound` gives the larger of the *path* bound (release plus shortest path) and the
+*end-effector* bound (the one-machine bound with heads and tails, over an end-effector's
+capacity), with its source; :func:`object_bounds` gives one object's share. Both ignore empty
+travel (rule V3). Times in seconds. See docs/planners.md#lower-bounds.
 """
 
 from __future__ import annotations
@@ -66,7 +53,9 @@ class LowerBound:
 
 
 def object_bounds(obj: ObjectSpec, graph: nx.DiGraph | None = None) -> ObjectBound:
-    """The bounds of one object on its own graph (see the module docstring)."""
+    """The bounds of one object on its own graph: its release plus its shortest path, and per
+    end-effector that every path passes through its head, hold and tail (see
+    docs/planners.md#lower-bounds)."""
     if obj.initial == obj.goal:
         return ObjectBound(obj.name, obj.release, ())
     g = graph if graph is not None else object_graph(obj)

@@ -1,34 +1,10 @@
-"""An exact reference planner: the whole multi-object problem as one OR-Tools CP-SAT model.
+"""An exact reference planner (``--planner cpsat``): the whole queue as one OR-Tools CP-SAT model.
 
-Planner ``cpsat`` (``mhandling plan --planner cpsat``). The model, per object (arc flow over the
-object's graph, so that the choice of path is the solver's, not a list of candidates):
-
-* a Boolean per arc (is it on the path) and an integer start per arc; one unit of flow leaves
-  the initial state and reaches the goal, every other state is entered at most once and left
-  as often as it is entered (simple paths); an arc starts no earlier than the object's release
-  and than the arrival in its source state, and its target is reached its duration later.
-* one optional interval per end-effector the object visits: from the start of the grasp
-  transition onto it to the end of the one away from it (from 0 for the initial holder, to the
-  horizon for the goal holder), rule V2's holds. An object visits each end-effector at most
-  once (its initial holder, when it is also its goal holder, twice: before and after).
-* per end-effector, ``NoOverlap`` (capacity one) or ``Cumulative`` (more) over the holds of
-  every object;
-* per movable end-effector of capacity one, rule V3: for every two objects' holds, an order
-  Boolean and, for each pair of workspaces where the first may be released and the second
-  taken, the empty travel between them; every hold is also at least the travel from home after
-  time 0 (implied for all but the first when loaded moves are no faster than empty ones).
-
-The objective is the makespan. Times are integers in milliseconds: durations, travel times
-and releases are rounded up to the millisecond, so that the solution, with its steps given
-their exact durations, keeps every rule (``mhandling validate``). The solver is given the
-best plan of the ``sipp`` and ``paper`` planners over queue orders (:func:`default_incumbent`)
-as a hint and as the incumbent: when CP-SAT finds nothing better within its time limit, that
-plan is returned, so ``cpsat`` is never longer than they are.
-
-``optimal`` in the plan's ``extra`` means: CP-SAT proved optimality over the plans of the model
-(simple paths, one visit per end-effector), with no duration rounded. The solver's bound is
-reported as ``cpsat_bound``; it is a lower bound on every plan of the model, not of plans that
-revisit an end-effector.
+Per object an arc flow over its graph and one optional hold per end-effector it visits; per
+end-effector ``NoOverlap`` or ``Cumulative``; rule V3 with order Booleans. Times are integer
+milliseconds (:data:`SCALE`), rounded up. :func:`plan_cpsat` starts from the best ``sipp`` or
+``paper`` plan (:func:`default_incumbent`) and never returns a longer one. See
+docs/planners.md#cp-sat.
 """
 
 from __future__ import annotations
@@ -100,7 +76,7 @@ def plan_cpsat(
     info: CpsatInfo | None = None,
     check: bool | None = None,
 ) -> Plan:
-    """Plan ``domain`` with the CP-SAT model (see the module docstring).
+    """Plan ``domain`` with the CP-SAT model (see docs/planners.md#cp-sat).
 
     Args:
         domain: The factory and its queue.

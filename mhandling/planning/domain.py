@@ -1,19 +1,10 @@
 """The planning domain: end-effectors, workspaces and, per object, the arcs of its state graph.
 
-A :class:`Domain` is what the planner works on. It is built from a compiled configuration
-database (:mod:`mhandling.io.database`) or read from a domain JSON file (format
-``mhandling-domain/1``, see ``schemas/domain.schema.json``), and holds no MuJoCo at all.
-
-Conventions (the paper's section III, made exact):
-
-* A state ``S(e, g, w)`` is an object held by end-effector ``e`` with grasp ``g`` in
-  workspace ``w``. Grasp names are local to their end-effector: ``g0`` of a table and ``g0``
-  of an arm are two different grasps.
-* An arc either hands the object over inside one workspace (a *grasp transition*: two
-  different end-effectors, same workspace) or carries it to another workspace (a
-  *displacement*: same movable end-effector, same grasp, other workspace). Any other arc is
-  refused, so ``g_i = g_j`` if and only if ``w_i != w_j`` holds for every arc.
-* Durations are in seconds.
+A :class:`Domain` (:class:`EndEffector`, :class:`Workspace`, :class:`ObjectSpec` with its
+:class:`State` and :class:`Arc` values) is what the planner works on, and holds no MuJoCo. It
+comes from a configuration database (:mod:`mhandling.io.database`) or a domain JSON file
+(:func:`load_domain_json`, format ``mhandling-domain/1``). Durations in seconds. See
+docs/scenarios.md#the-planning-domain.
 """
 
 from __future__ import annotations

@@ -1,22 +1,9 @@
 """Generated factories for tests and benchmarks: a line of arms with mobile robots beside it.
 
-:func:`line_factory` lays ``2 * n_arms + 1`` workspaces ``w0 .. w{2n}`` along x, 0.5 m apart
-(with a small random offset across the line). ``table_in`` sits at ``w0`` and ``table_out`` at
-the last workspace; arm ``k`` reaches ``w{2k}``, ``w{2k+1}`` and ``w{2k+2}``, so neighbouring
-arms share a workspace and can hand objects over there. Mobile robots reach three to five
-consecutive workspaces across the middle of the line (a table's only in a one-arm line), and
-benches (non-movable, capacity one or two) stand on about a third of the inner workspaces that
-two movable end-effectors share. With ``n_conveyors``, conveyor belts run beside the line, each
-a pallet (capacity one, as the bundled ``assembly_chain``'s) over five workspaces ``w{a}`` to
-``w{a+4}`` with stops at ``w{a}``, ``w{a+2}`` and ``w{a+4}``, where arms meet; loaded, the pallet
-only runs forward (towards higher indices), empty it returns at the same speed.
-
-Durations [s] come from positions: empty travel is the distance between workspace centres
-over the robot's speed (arms 0.4 m/s, mobile robots 0.5 m/s); a displacement with an object is
-that travel plus 0.2 s to settle the load; a grasp transition takes a fixed hand-over time of
-1 to 2.5 s drawn per pair of grasps. All randomness comes from ``seed``: the same arguments give
-the same domain, and the factory does not depend on ``n_objects`` except for the tables'
-capacity, which is large enough never to bind.
+:func:`line_factory` lays ``2 * n_arms + 1`` workspaces along x, with arms, mobile robots,
+benches and optional conveyor belts, and a queue of objects between ``table_in`` and
+``table_out``. Durations [s] come from positions; all randomness from ``seed``. See
+docs/scenarios.md#generated-factories.
 """
 
 from __future__ import annotations
@@ -73,7 +60,8 @@ def line_factory(
     grasps_per_ee: int = 2,
     n_conveyors: int = 0,
 ) -> Domain:
-    """A generated line factory with its queue of objects; see the module docstring.
+    """A generated line factory with its queue of objects (see
+    docs/scenarios.md#generated-factories). The same arguments give the same domain.
 
     Args:
         n_arms: Arms along the line (at least one); the line has ``2 * n_arms + 1`` workspaces.

@@ -1,10 +1,6 @@
-"""The per-object state graph (section III of the paper) as a networkx ``DiGraph``.
-
-Nodes are :class:`~mhandling.planning.domain.State` values, edges carry the
-:class:`~mhandling.planning.domain.Arc`
-(attribute ``arc``), its duration ``W`` [s] (attribute ``weight``) and its kind. Arcs that a
-checker rejected are removed from the object's graph (the backtracking of Algorithm 1) and
-never come back for that object.
+"""The per-object state graph (section III of the paper): :func:`object_graph` as a networkx
+``DiGraph``, and :class:`SearchGraph`, the same adjacency prepared for the searches, from which
+a checker's rejected arcs are removed for good. See docs/scenarios.md#the-planning-domain.
 """
 
 from __future__ import annotations
@@ -18,7 +14,9 @@ from mhandling.planning.domain import Arc, ObjectSpec, State
 
 
 def object_graph(obj: ObjectSpec) -> nx.DiGraph:
-    """The graph ``G_o`` of one object."""
+    """The graph ``G_o`` of one object: nodes are its :class:`~mhandling.planning.domain.State`
+    values; each edge carries its :class:`~mhandling.planning.domain.Arc` (attribute ``arc``),
+    its duration ``W`` [s] (``weight``) and its kind (``kind``)."""
     g = nx.DiGraph(object=obj.name)
     for st in obj.states() | {obj.initial, obj.goal}:
         g.add_node(st, ee=st.ee, grasp=st.grasp, workspace=st.workspace)

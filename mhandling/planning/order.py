@@ -1,29 +1,9 @@
-"""Queue orders for the time-varying planners: FIFO, the best order, and order search.
+"""Queue orders for the time-varying planners: ``fifo``, ``best`` and ``search``.
 
-The planners ``sipp`` and ``paper`` plan objects one after another, each by shortest time given
-the ones before it (:class:`mhandling.planning.planner.QueuePlanner`); the result depends on the
-order.
-Every order keeps each object's release time: an object planned earlier in the order than one
-released before it still starts no earlier than its own release. ``--order``:
-
-* ``fifo``: the queue as given (the paper). Keep it when the queue must stay in order.
-* ``best``: every order, depth first with branch and bound (an order's prefix is never
-  replanned, and a prefix whose makespan, or the release plus shortest path of an object still
-  to come, reaches the best makespan found so far is cut). Exact over orders, for at most
-  :data:`BEST_MAX` objects; FIFO is the first order tried, so ties keep FIFO.
-* ``search``: FIFO as the incumbent, then orders from priority rules that use the lower bounds
-  of :mod:`mhandling.planning.bounds` (earliest possible delivery first; release, then longest
-  shortest path first; longest shortest path first; earliest arrival at the busiest shared
-  end-effector first), then local search (move one object to another place in the order; all
-  moves for short queues, random ones for long queues) with random restarts, until
-  ``time_limit`` [s] or until the makespan reaches the lower bound. It keeps the incumbent
-  unless an order is strictly better, so it is never worse than ``fifo``. With ``workers > 1``
-  independent searches (other seeds) run in separate processes (:mod:`concurrent.futures`), or
-  as Ray tasks with ``backend="ray"`` when Ray is installed (``pip install mhandling[ray]``; a
-  running cluster is used when ``ray.init`` finds one, a local one is started otherwise).
-
-Orders are compared by skipped objects first, then makespan, then the sum of delivery times
-(the tie-breaker lets local search cross plateaus of equal makespan).
+:func:`plan_ordered` plans with ``sipp`` or ``paper`` in the order that :func:`order_search`
+chooses: the queue as given, every order (branch and bound, at most :data:`BEST_MAX`
+objects), or priority rules and local search from FIFO, never worse than FIFO. Every order
+keeps the release times. See docs/planners.md#queue-orders.
 """
 
 from __future__ import annotations
@@ -196,7 +176,7 @@ def plan_ordered(
     Args:
         domain: The factory and its queue.
         planner: ``sipp`` or ``paper``.
-        order: ``fifo``, ``best`` or ``search`` (see the module docstring).
+        order: ``fifo``, ``best`` or ``search`` (see docs/planners.md#queue-orders).
         timing: As for :func:`mhandling.planning.planner.plan_domain`.
         checker: As for :func:`mhandling.planning.planner.plan_domain` (one process only).
         time_limit: Wall time [s] of ``search`` (each worker's).
@@ -314,7 +294,8 @@ def _best(
 
 
 def _rules(domain: Domain) -> list[list[Gene]]:
-    """Orders from priority rules on the objects' lower bounds (see the module docstring)."""
+    """Orders from priority rules on the objects' lower bounds (see
+    docs/planners.md#queue-orders)."""
     bounds = lower_bound(domain).objects
     n = len(domain.objects)
     release = [o.release for o in domain.objects]

@@ -1,26 +1,10 @@
 """Multi-object serial planning (Algorithms 1 and 2 of the paper) on time-varying graphs.
 
-Objects are planned in queue (FIFO) order. Each object is searched on its own graph given the
-occupation of end-effectors left by the objects before it; its holds are then added to the
-timelines. Objects further down the queue are taken to stay in their initial holder until their
-own turn, so that no plan can put an object where a queued one still sits.
-
-A *checker* (the ``GraphToCartesian`` / ``GetFailedConversion`` pair of Algorithm 1) can be
-plugged in: it sees each candidate path and names an arc it cannot realise; the arc is removed
-from that object's graph and the object is searched again (backtracking). An object with no path
-even in infinite time is skipped with its reason (Algorithm 2).
-
-Timing: a search gives each step its earliest start (``timing="early"``). With
-``timing="late"`` (the default) each object's steps are shifted as late as possible without
-delaying its arrival (:func:`shift_late`), so that an object waits in the holder it is in before
-the bottleneck (typically the table it starts on) rather than in a robot's hand. Late timing
-never delivers an object later than early timing, by construction: two passes run side by side,
-the early one and one in which each object is shifted as it is planned, so that the objects
-after it find its robots free sooner (on the bundled ``assembly_chain`` that brings the
-makespan from 79.2 s to 59.6 s). But a shifted object holds a robot later than it would early,
-and an object after it can then arrive later. The second pass is kept while none of its objects
-arrives later than in the early pass; from the first that would, the plan is the early pass
-with every object shifted late in place (:func:`shift_plan_late`, the same arrivals).
+:func:`plan_domain` plans the queue in FIFO order with :class:`QueuePlanner`: each object on
+its own graph given the holds of those before it, with an optional checker (backtracking) and
+skipped objects with their reason. ``timing="late"`` (the default) shifts steps as late as
+the arrivals allow (:func:`shift_late`, :func:`shift_plan_late`). See
+docs/planners.md#queue-planning.
 """
 
 from __future__ import annotations
@@ -73,8 +57,8 @@ def plan_domain(
         planner: ``"sipp"`` (exact earliest arrival) or ``"paper"`` (time-dependent A*).
         checker: Optional callable that rejects arcs it cannot realise (backtracking).
         timing: ``"late"`` (steps as late as the arrivals allow, no arrival later than with
-            ``"early"``) or ``"early"`` (every step at its earliest start); see the module
-            docstring.
+            ``"early"``) or ``"early"`` (every step at its earliest start); see
+            docs/planners.md#timing.
         max_backtracks: Arcs a checker may reject per object before the object is skipped.
         stats: Filled with planning times when given.
         progress: Called as ``progress(done, total, object_name)`` after each object.
@@ -180,7 +164,7 @@ class QueuePlanner:
     last one back. Order search (:mod:`mhandling.planning.order`) explores queue orders with these
     two.
 
-    With ``timing="late"`` two passes run side by side (see the module docstring): the early
+    With ``timing="late"`` two passes run side by side (see docs/planners.md#timing): the early
     one, and the late one as long as none of its objects arrives later than in the early one.
     :attr:`stack` is the late pass's while it keeps up, the early one's after. With ``check``
     (default: :func:`mhandling.plans.validate.checking`), :meth:`plan` validates its plan.

@@ -1,28 +1,10 @@
 """Shortest-time search for one object on its time-varying graph.
 
-Two searches share one interface, ``search(obj, graph, timelines) -> Found`` (the timed arcs
-``[(arc, start), ...]`` and the gap of each hold) or ``None``:
-
-* :func:`sipp_search` (planner ``sipp``, the default): Safe Interval Path Planning (Phillips and
-  Likhachev, 2011) over (state, gap of the holding end-effector). With waiting allowed in nodes
-  it finds the earliest arrival exactly, and it is complete: if a path exists given the
-  occupation left by earlier objects, it finds one.
-* :func:`paper_search` (planner ``paper``): the paper's time-dependent A*, one arrival time per
-  state, arc costs ``W_ij + p(t)`` with the penalty of equation (1),
-  ``p(t) = t_b - t if t_a - W_ij < t < t_b``. Here the penalty is applied for every busy
-  interval, in time order, for the end-effector that takes the object; an arc whose start
-  would make the current holder keep the object into one of its busy intervals (waiting in a
-  node while its end-effector is needed elsewhere) is refused, since no penalty can repair
-  it. The taker's occupation is estimated as ``W_ij`` plus the time the object would stay with
-  it along its static shortest path to the goal (forever for the goal), so that the penalty
-  sees the busy intervals that the object's stay would cross, not only those of the arc. When
-  that finds no path (one label per state can trap the search in a gap that closes too early),
-  the search is repeated taking each end-effector only once it is free for good. Its plans
-  are valid; it can be later than ``sipp`` and can fail where ``sipp`` succeeds.
-
-Both respect rule V3 through the gaps of :mod:`mhandling.planning.timeline`, and the object's own
-earlier
-holds of an end-effector (an object that leaves an arm and comes back to it later).
+Two searches share one interface, :data:`Search`: ``search(obj, graph, timelines)`` gives a
+:class:`Found` (the timed arcs and the gap of each hold) or ``None``. :func:`sipp_search`
+(planner ``sipp``) is Safe Interval Path Planning, exact and complete; :func:`paper_search`
+(planner ``paper``) is the paper's time-dependent A*. Both keep rule V3 through the gaps of
+:mod:`mhandling.planning.timeline`. See docs/planners.md#queue-planning.
 """
 
 from __future__ import annotations
@@ -47,10 +29,9 @@ class Found:
 
     ``gaps[k]`` is the gap of the timeline of ``path[k]``'s *source* end-effector in which the
     object is held when arc ``k`` starts: the gap the search chose for that hold. Whoever
-    moves the steps afterwards (:func:`mhandling.planning.planner.shift_late`) must keep each hold
-    inside
-    its gap, and takes the gap from here rather than looking it up again by time: a start
-    time one rounding step before its gap's ``lo`` would find no gap at all.
+    moves the steps afterwards (:func:`mhandling.planning.planner.shift_late`) must keep each
+    hold inside its gap, and takes the gap from here rather than looking it up again by time:
+    a start time one rounding step before its gap's ``lo`` would find no gap at all.
     """
 
     path: TimedPath

@@ -1,13 +1,6 @@
-"""One entry point for every planner and queue order, with the plan's lower bound and gap.
-
-:func:`solve` plans with ``sipp`` or ``paper`` in the queue order given by ``order``
-(:mod:`mhandling.planning.order`) or with ``cpsat`` (:mod:`mhandling.planning.cpsat`), and writes
-into the plan's
-``extra`` (so into its JSON) ``lower_bound`` [s], ``lower_bound_source`` and ``gap`` (the plan's
-makespan over the bound, minus one). The bound is the best one known: the combinatorial bound of
-:mod:`mhandling.planning.bounds`, or CP-SAT's own bound when the plan comes from CP-SAT with
-durations it
-did not round (a bound over the plans of its model: simple paths, one visit per end-effector).
+"""The one planning entry point: :func:`solve` runs every planner and queue order and adds the
+plan's lower bound and gap (:func:`annotate_bound`: ``lower_bound`` [s], ``lower_bound_source``
+and ``gap`` in the plan's ``extra``). See docs/planners.md.
 """
 
 from __future__ import annotations
@@ -35,7 +28,8 @@ def solve(
     backend: str = "processes",
     check: bool | None = None,
 ) -> Plan:
-    """Plan ``domain``; see the module docstring.
+    """Plan ``domain`` with ``planner`` in the queue order ``order``, and write the lower bound
+    and the gap to it into the plan's ``extra`` (:func:`annotate_bound`).
 
     Args:
         domain: The factory and its queue.

@@ -1,22 +1,9 @@
 """Occupation timelines of end-effectors: who holds what, when, and the free gaps between.
 
-An object *holds* an end-effector from the start of the step that hands it over to that
-end-effector (time 0 for its initial holder) to the end of the step that takes it away
-(forever for its goal holder). A timeline stores those holds and answers one question for the
-planners: in which *gaps* can one more object be held?
-
-* For an end-effector of capacity ``c`` a gap is a maximal time interval in which fewer than
-  ``c`` objects are held.
-* For a movable end-effector of capacity one a gap is the time between two holds, and its
-  usable part depends on workspaces: taking an object in ``w`` is possible from
-  ``release_prev + travel(ws_prev, w)`` and releasing it in ``w`` must happen by
-  ``take_next - travel(w, ws_next)`` (rule V3). The first gap starts at time 0 at the
-  end-effector's home.
-
-Times are in seconds. Gaps are cached; adding a hold to a movable end-effector of capacity one
-splits the one gap it falls in, and removing one merges the gaps on either side of it (a
-bisection each, no rebuild), so that planning does not slow down as its timeline fills; other
-edits rebuild the gaps when they are next asked for. Holds are kept in time order.
+A :class:`Timeline` stores the :class:`Hold` values of one end-effector and answers, for the
+planners, in which :class:`Gap` one more object can be held (for a movable end-effector of
+capacity one, with the travel between workspaces: rule V3). Times in seconds. See
+docs/planners.md#queue-planning.
 """
 
 from __future__ import annotations
