@@ -1,14 +1,6 @@
-"""Gantt charts of plans: which end-effector holds which object, when.
-
-One row per end-effector, in domain order. An object *holds* an end-effector from the start of
-the step that hands it over to the end of the step that takes it away (rule V2,
-:func:`mhandling.plans.plan.holds_of`); each hold is a bar in the object's colour, pale while the
-object waits there, full while the end-effector carries it to another workspace, dark during
-grasp transitions. An end-effector that holds several objects at once gets one lane per object.
-Holds that last forever (goal holders, skipped objects left where they are) run to the makespan
-and end in an arrow head. The empty travel of movable end-effectors of capacity one before each
-hold is a light hatched bar, as late as its travel time allows (as in the merged commands).
-Times are in seconds.
+"""Gantt charts of plans (``mhandling gantt``): :func:`gantt_chart` draws one row per
+end-effector, with the holds of rule V2 as bars in each object's colour and the empty travel
+before each hold as hatched bars. Times in seconds. See docs/planners.md#merged-commands.
 """
 
 from __future__ import annotations

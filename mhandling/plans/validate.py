@@ -1,38 +1,9 @@
-"""The rules a plan must keep (V1 to V3), checked against its domain.
+"""The rules a plan must keep (V0 to V3), checked against its domain.
 
-* V0: every object of the domain appears in the plan exactly once, planned or skipped with a
-  reason; no other object appears. An object is skipped only when no path could deliver it:
-  its graph has no path from its initial to its goal state that avoids the arcs a kinematic
-  check rejected (given, or named by its reason) and the end-effectors held to capacity
-  forever, either at its turn (the objects before it in the queue, the plan's ``queue`` or
-  its order, in their final holders, those after it in their initial ones) or after the whole
-  plan (every other object in its final holder: its goal holder, or its initial one when
-  skipped).
-* V1: each planned object's steps go from its initial state to its goal state along arcs of its
-  own graph, each lasting exactly its arc's duration, the first starting no earlier than the
-  object's release and each no earlier than the end of the one before.
-* V2: an object occupies an end-effector from the start of the step that hands it to that
-  end-effector (time 0 for its initial holder) to the end of the step that takes it away
-  (forever for its goal holder); during a grasp transition both end-effectors are occupied; no
-  end-effector is ever occupied by more objects than its capacity. Occupation intervals are
-  half-open, ``[start, end)``: one object may be taken at the instant another is released.
-* V3: a movable end-effector of capacity one that releases an object in workspace ``a`` and
-  next takes one in workspace ``b`` gets at least its travel time from ``a`` to ``b`` in
-  between, and before its first object, at least its travel time from its home. An object held
-  from time 0 (its initial state) is exempt: the end-effector starts where that object is.
-
-Times are compared with a tolerance of 1 µs (plans are written to the microsecond).
-
-:func:`checked_json` is how a plan is written: as strict JSON, and only when the plan read back
-from that JSON keeps the rules (a plan whose times are too large for the microsecond, or hold a
-non-finite number, is refused with :class:`~mhandling.errors.OutputError`).
-
-The planners check their own plans with :func:`check_plan` before returning them when
-:data:`CHECK_ENV` is set (``MHANDLING_CHECK_PLANS=1``; the tests set it) or when asked to with
-``check=True``: an invalid plan is then an :class:`~mhandling.errors.InvalidPlanError` naming
-the rules it breaks, never a result. That self-check leaves out whether a skip was
-necessary (V0's path rule), which needs the queue and the arcs a kinematic check rejected:
-:func:`checked_json` checks it where a plan is written.
+:func:`validate_plan` lists every violation (:func:`violations`, with the rule of each);
+:func:`check_plan` is the planners' self-check (:data:`CHECK_ENV` or ``check=True``), raising
+:class:`~mhandling.errors.InvalidPlanError`; :func:`checked_json` writes a plan only when the
+plan read back from its JSON keeps the rules. See docs/formats.md#validity-rules-v0-to-v3.
 """
 
 from __future__ import annotations
@@ -149,8 +120,9 @@ def checking(check: bool | None = None) -> bool:
 
 
 def check_plan(plan: Plan, domain: Domain) -> Plan:
-    """``plan`` when it keeps the rules for ``domain`` (V0's skip rule aside: see the module
-    text).
+    """``plan`` when it keeps the rules for ``domain``, except V0's rule that a skip was
+    necessary, which needs the queue and the rejected arcs (:func:`checked_json` checks it
+    where a plan is written).
 
     Raises:
         InvalidPlanError: Naming the planner, the rules broken and the first violations.
@@ -183,8 +155,12 @@ def _check_objects(plan: Plan, domain: Domain) -> list[str]:
 def _check_skips(
     plan: Plan, domain: Domain, rejected: Mapping[str, Iterable[tuple[State, State]]]
 ) -> list[str]:
-    """V0: each skipped object has no path that its turn, or the end of the plan, leaves open
-    (see the module docstring)."""
+    """V0: each skipped object has no path that its turn, or the end of the plan, leaves open.
+
+    At its turn, the objects before it in the queue (the plan's ``queue``, or else its order)
+    are in their final holders and those after it in their initial ones; after the plan, every
+    other object is in its final holder (its goal holder, or its initial one when skipped).
+    """
     objects = {o.name: o for o in domain.objects}
     entries: dict[str, ObjectPlan] = {}
     for op in plan.objects:
