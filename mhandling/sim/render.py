@@ -1,26 +1,8 @@
 """Offscreen pictures of MuJoCo scenes: :func:`render_frame`, :func:`render_png`, :func:`is_blank`.
 
-Rendering goes through :class:`mujoco.Renderer`, which needs an OpenGL context without a
-window. MuJoCo chooses how to make one from the environment variable ``MUJOCO_GL`` once, when
-``mujoco`` is first imported: ``egl`` (a GPU driver or Mesa on the CPU), ``osmesa`` (Mesa's
-software renderer) or, when unset, ``glfw``, which needs a display. :func:`ensure_gl` sets
-``MUJOCO_GL=egl`` unless the variable is already set; this module calls it before it imports
-``mujoco``, so importing this module first in a process is enough. In any other case, call
-``ensure_gl()`` before the first ``import mujoco``.
-
-When no renderer can be created in this process (EGL missing or broken, or ``mujoco`` imported
-earlier with an unusable backend), :func:`render_frame` renders again in a child Python process
-with each other backend in turn, EGL then OSMesa: the model goes there as an MJB file
-(:func:`mujoco.mj_saveModel`, so edits made to the :class:`mujoco.MjModel` at run time are
-kept), the state as :func:`mujoco.mj_getState` (full physics), and the child runs
-:func:`mujoco.mj_forward` before it renders. When every backend fails, :class:`GLUnavailableError`
-says what failed and what to install.
-
-What is drawn: the geom groups 0 to 2 (the models' visual geoms are group 2; their collision
-geoms, group 3, are hidden), no sites, and with ``show_workspaces=True`` the sites of group 5
-(the workspace boxes ``ws/<name>`` of generated scenes), translucent. Without a named camera the
-picture is taken from the model's camera ``overview`` when it has one, otherwise from a free
-camera that frames every drawn geom except planes (:func:`framing_camera`).
+:func:`ensure_gl` sets ``MUJOCO_GL=egl`` unless it is set. This module calls it before it
+imports ``mujoco``, so importing it first in a process is enough; otherwise call
+``ensure_gl()`` before the first ``import mujoco``. See docs/scenes.md#rendering.
 """
 
 from __future__ import annotations
@@ -140,6 +122,10 @@ def render_frame(
     show_workspaces: bool = False,
 ) -> np.ndarray:
     """Render one picture of ``model`` in the state ``data``, offscreen.
+
+    When no renderer can be created in this process, the picture is rendered in a child Python
+    process with each other backend of :data:`BACKENDS` in turn (the model as an MJB file, the
+    full physics state with it).
 
     Args:
         model: The model; its offscreen framebuffer is enlarged for the call when it is

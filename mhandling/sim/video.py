@@ -1,21 +1,10 @@
-"""Videos of executed plans: :class:`VideoRecorder`, fed by
-:func:`~mhandling.sim.execution.executor.execute_kinematic` through its ``on_step`` hook.
+"""Videos of executed plans: :class:`VideoRecorder`, fed through the executor's ``on_step`` hook.
 
-Frames are taken at a fixed rate of simulated time: frame ``k`` shows the state at the first
-control step at or after ``k / fps`` seconds (frame 0: the start), so a run of ``T`` seconds
-gives ``floor(T * fps) + 1`` frames, played back in real time. Frames are rendered offscreen
-with one :class:`mujoco.Renderer` kept open for the whole run (the look of
-:func:`~mhandling.sim.render.render_frame`: visual geoms, no sites, the ``overview`` camera by
-default), and written to MP4 (H.264, ``yuv420p``) with imageio's ffmpeg writer.
-
-Rendering runs on the CPU here (Mesa through EGL): the shadow map dominates its cost, so the
-recorder renders with a shadow map of :data:`SHADOW_SIZE` pixels instead of the scene's 4096
-(shadows look the same at video sizes; 640x480 takes about 0.2 s a frame, 160x120 about
-0.1 s). When no renderer can be opened in this process, every frame goes through
-:func:`~mhandling.sim.render.render_frame` and its child-process fallback (slow).
-
-Call :func:`mhandling.sim.render.ensure_gl` (or import :mod:`mhandling.sim.render`) before the
-first ``import mujoco`` of the process.
+Frame ``k`` shows the first control step at or after ``k / fps`` simulated seconds
+(:func:`expected_frames`); frames are rendered with one renderer for the whole run and a
+shadow map of :data:`SHADOW_SIZE` pixels, and written as H.264 MP4. :func:`frame_sheet` puts
+frames of a video on one picture. Call :func:`mhandling.sim.render.ensure_gl` (or import
+:mod:`mhandling.sim.render`) before the first ``import mujoco``. See docs/scenes.md#videos.
 """
 
 from __future__ import annotations

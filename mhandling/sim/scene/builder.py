@@ -1,19 +1,8 @@
-"""The scene builder: a scenario file becomes one MuJoCo scene, through ``mujoco.MjSpec``.
-
-Each end-effector's model (``models/<model>/<model>.xml``; by default the one of its kind, see
-:data:`mhandling.sim.scene.names.DEFAULT_MODELS`) is attached with the prefix ``<name>/`` at its
-base
-pose ``[x, y, z, yaw]`` (metres, degrees); arms get the gripper at their flange and a pedestal
-when they stand above the floor; mobile robots are attached at the origin and placed by their
-planar joints, so that their joint values are world coordinates. Workspaces become box sites,
-objects are attached at their initial configurations: resting on their holder's surface at the
-scenario's position (or at the workspace centre), turned as the object type's ``orientations``
-say for that grasp, or held in a hand. One inactive weld per object and active end-effector
-implements grasping (see ``models/gripper/README.md``). Names follow
-:mod:`mhandling.sim.scene.names`.
-
-A scene that MuJoCo warns about, or in which two bodies start inside each other, is refused
-with a :class:`~mhandling.errors.ScenarioError` naming the entries.
+"""The scene builder: :func:`build_scene` turns a scenario into one MuJoCo :class:`Scene`
+through ``mujoco.MjSpec``: end-effector models at their base poses ``[x, y, z, yaw]`` (metres,
+degrees), workspace sites, objects at their initial configurations, one inactive grasp weld
+per object and active end-effector. Names follow :mod:`mhandling.sim.scene.names`. See
+docs/scenes.md#building-a-scene.
 """
 
 from __future__ import annotations
@@ -204,7 +193,13 @@ def mujoco_warnings_as_errors(scenario: Scenario) -> Iterator[None]:
 
 
 def build_scene(scenario: Scenario, *, check: bool = True) -> Scene:
-    """Build, compile and (with ``check``) verify the scene of ``scenario``."""
+    """Build, compile and (with ``check``) verify the scene of ``scenario``.
+
+    Raises:
+        ScenarioError: Naming the entries, for an unknown model, a scene that MuJoCo cannot
+            compile or warns about, or (with ``check``) two bodies that start inside each
+            other.
+    """
     with mujoco_warnings_as_errors(scenario):
         return _build_scene(scenario, check)
 

@@ -1,27 +1,9 @@
 """The one naming scheme of generated scenes: scenario entities to MJCF names.
 
-Every model is attached with a prefix ending in ``/``, so the names inside a model keep their
-meaning: end-effector ``KL`` (a ``kuka_lwr4``) has bodies ``KL/base`` ... ``KL/link7``, joints
-``KL/joint1`` ... ``KL/joint7``, actuators ``KL/actuator1`` ..., and its gripper
-``KL/gripper/...``. Objects are prefixed with their own name, workspaces become sites ``ws/W``.
-
-=====================  =========================================================
-scenario entity        MJCF name
-=====================  =========================================================
-end-effector ``E``     prefix ``E/``; root body ``E/<model root body>``
-holding frame of E     site :func:`hold_site` (where an object sits or is held)
-arm joints             ``E/joint1`` ... ``E/joint7`` (:func:`arm_joints`)
-mobile base joints     ``E/base_x``, ``E/base_y``, ``E/base_yaw`` (:func:`base_joints`)
-gripper of an arm      prefix ``E/gripper/``; tool centre point ``E/gripper/tcp``
-conveyor pallet joint  ``E/pallet_slide``
-arm pedestal           geom ``E/pedestal`` (static, in the world body)
-workspace ``W``        site ``ws/W``: a box at the workspace's region (group 5, no contact)
-object ``O``           prefix ``O/``; body ``O/<model>``, free joint ``O/<model>_joint``,
-                       site ``O/grasp_centre``
-grasp weld             equality ``grasp/O/E`` (object O held by active end-effector E;
-                       inactive until a grasp switches it on)
-overview camera        camera ``overview``
-=====================  =========================================================
+Every model is attached with a prefix ending in ``/`` (:func:`prefix`), so the names inside a
+model keep their meaning. One function per kind of name (:func:`hold_site`,
+:func:`arm_joints`, :func:`tcp_site`, :func:`workspace_site`, :func:`grasp_weld`, ...), and the
+default model of each kind (:data:`DEFAULT_MODELS`). The table: docs/scenes.md#names.
 """
 
 from __future__ import annotations
