@@ -1,1 +1,2 @@
-"""bench."""
+"""Every benchmark and its tables (``mhandling bench``): planning, simulation, environments,
+motions and runs. See docs/benchmarks.md."""

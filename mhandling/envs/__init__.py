@@ -1,1 +1,2 @@
-"""envs."""
+"""The Gymnasium environments: ``HandlingEnv`` and ``RandomFactoryEnv``, the decision core, the
+backends, rendering, registration and random factories. See docs/environments.md."""

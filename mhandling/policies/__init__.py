@@ -1,1 +1,2 @@
-"""policies."""
+"""Policies: the planner as expert (``ExpertPolicy``) and expert rollouts (demonstrations).
+See docs/environments.md."""
