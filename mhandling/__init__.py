@@ -1,10 +1,10 @@
 """mhandling: multi-object handling by heterogeneous robots.
 
-The planning core (:mod:`mhandling.planning.domain`, :mod:`mhandling.planning.planner`,
-:mod:`mhandling.plans.validate`,
-:mod:`mhandling.plans.commands`) needs no MuJoCo. Importing the package registers the Gymnasium
-environments ``mhandling/<Name>-v0`` (:mod:`mhandling.envs.registration`); ``HandlingEnv``,
-``RandomFactoryEnv`` and ``ExpertPolicy`` are loaded on first use.
+The public names of the package. The planning core (:mod:`mhandling.planning`,
+:mod:`mhandling.plans`) needs no MuJoCo. Importing the package registers the Gymnasium
+environments ``mhandling/<Name>-v0`` (:mod:`mhandling.envs.registration`) and the aliases of
+the deprecated import paths (:mod:`mhandling._compat`); ``HandlingEnv``, ``RandomFactoryEnv``
+and ``ExpertPolicy`` are loaded on first use. See docs/architecture.md.
 """
 
 from typing import Any

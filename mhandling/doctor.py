@@ -1,19 +1,10 @@
 """``mhandling doctor``: what this installation runs on, and whether it is a supported one.
 
-:func:`collect` gathers the facts into a :class:`Report`: the Python version and platform,
-mhandling's version, the installed versions of the scientific stack (:data:`STACK`) with the
-range mhandling supports and the version of the lock file, the OpenGL variables and whether
-MuJoCo renders with EGL. :func:`print_report` prints them as tables; :meth:`Report.to_json`
-gives the same facts as JSON (format ``mhandling-doctor/1``).
-
-The supported ranges are those of mhandling's own requirements
-(:func:`importlib.metadata.requires`, so ``pyproject.toml`` is their single source; from a
-source tree that is not installed, its ``pyproject.toml`` is read). The lock file is the pip
-constraints file of tested versions (``scripts/constraints.txt``, shipped in the wheel as
-``mhandling/_data/constraints.txt``; :func:`mhandling.io.resources.lock_file`): a version other
-than the lock's is only a note, a version outside the supported range or a missing package is
-a warning. EGL is tried in a child process, since MuJoCo chooses its OpenGL backend when it is
-imported.
+:func:`collect` gathers a :class:`Report`: Python and platform, mhandling's version, the
+scientific stack (:data:`STACK`) against the supported ranges and the lock file, the OpenGL
+variables and whether EGL renders. :func:`print_report` prints it as tables;
+:meth:`Report.to_json` gives format ``mhandling-doctor/1``. See
+docs/development.md#versions-supported-locked-upgrading.
 """
 
 from __future__ import annotations

@@ -1,9 +1,8 @@
-"""Axis-aligned boxes and the derivation of workspaces from reachable regions.
+"""Axis-aligned boxes and the derivation of workspaces from reachable regions (pure math).
 
-The paper approximates each end-effector's reachable region by cuboids and defines workspaces
-as their intersections (Fig. 3 and 4). :func:`derive_regions` computes the arrangement of all
-cuboids, keeps the cells covered by at least two end-effectors, and merges the connected cells
-with the same covering set into one region. Lengths are in metres.
+:class:`Box`, :func:`distance`, and :func:`derive_regions`, which cuts the reach cuboids of
+the end-effectors into the regions covered by at least two of them (the paper's Fig. 3 and 4).
+Lengths in metres. See docs/scenarios.md#scenario-files.
 """
 
 from __future__ import annotations
