@@ -1,8 +1,8 @@
 """Write the plans of generated factories, for comparing the planning core before and after a
 change (``scripts/compare_outputs.py`` compares the folders; plans must be byte-identical).
 
-Usage: ``python scripts/plan_outputs.py OUT_DIR`` with the checkout to measure first on
-``PYTHONPATH``. Line factories (arms, mobile robots, conveyors) and the random domains of the
+Usage: ``python scripts/plan_outputs.py OUT_DIR``, run from the checkout to measure with it
+first on ``PYTHONPATH``. Line factories (arms, mobile robots, conveyors) and the random domains of the
 tests, each planned with ``sipp`` and ``paper``, timings ``late`` and ``early``, order ``fifo``
 (and ``best`` for queues of at most six objects).
 """
@@ -33,7 +33,7 @@ def main() -> int:
     generate = _module("mhandling.planning.generate", "mhandling.generate")
     solve = _module("mhandling.planning.solve", "mhandling.solve")
     jsonout = _module("mhandling.io.jsonout", "mhandling.jsonout")
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    sys.path.insert(0, str(Path.cwd()))  # the checkout measured: its tests' random domains
     from tests.conftest import random_domain
 
     domains = {}
