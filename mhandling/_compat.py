@@ -13,6 +13,7 @@ import importlib.abc
 import importlib.machinery
 import sys
 import warnings
+from collections.abc import Callable, Mapping
 from types import ModuleType
 
 #: old import path -> new import path (0.1 -> 0.2); removed in 0.3
@@ -46,11 +47,11 @@ MOVED: dict[str, str] = {
     "mhandling.scenario": "mhandling.io.scenario",
     "mhandling.search": "mhandling.planning.search",
     "mhandling.sim.bench": "mhandling.bench.sim",
-    "mhandling.sim.cartesian": "mhandling.sim.grasp.cartesian",
+    "mhandling.sim.cartesian": "mhandling.sim.grasp",
     "mhandling.sim.execute": "mhandling.sim.execution.executor",
     "mhandling.sim.failures": "mhandling.sim.execution.failures",
     "mhandling.sim.ik": "mhandling.sim.kinematics.ik",
-    "mhandling.sim.motion": "mhandling.sim.motion.planning",
+    "mhandling.sim.motion": "mhandling.sim.motion.arm",
     "mhandling.sim.names": "mhandling.sim.scene.names",
     "mhandling.sim.physics": "mhandling.sim.worlds.physics",
     "mhandling.sim.reachability": "mhandling.sim.kinematics.reachability",
@@ -61,6 +62,26 @@ MOVED: dict[str, str] = {
     "mhandling.timeline": "mhandling.planning.timeline",
     "mhandling.validate": "mhandling.plans.validate",
 }
+
+
+def moved_names(package: str, names: Mapping[str, str]) -> Callable[[str], object]:
+    """A module ``__getattr__`` for a package that replaced a module of the same path: the
+    module's old public names (name -> the module that holds it now) stay importable from the
+    package for one release, each with a :class:`DeprecationWarning`."""
+
+    def __getattr__(name: str) -> object:
+        new = names.get(name)
+        if new is None:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        warnings.warn(
+            f"{package}.{name} is deprecated and will be removed in mhandling 0.3; "
+            f"import it from {new} instead",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return getattr(importlib.import_module(new), name)
+
+    return __getattr__
 
 
 class _Alias(importlib.abc.Loader):

@@ -1,6 +1,6 @@
 """Plan and execute a scenario in one go: :func:`run_scenario` and the ``mhandling run`` command.
 
-:func:`run_scenario` plans with :func:`~mhandling.sim.grasp.cartesian.plan_with_kinematics`,
+:func:`run_scenario` plans with :func:`plan_with_kinematics` (a :class:`KinematicPlan`),
 executes
 the plan with an :class:`~mhandling.sim.execution.executor.Executor` in the kinematic world or the
 physics
@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -49,10 +50,12 @@ if TYPE_CHECKING:
     from rich.console import Console
 
     from mhandling.io.scenario import Scenario
-    from mhandling.planning.domain import Arc
+    from mhandling.planning.domain import Arc, Domain
+    from mhandling.planning.planner import PlanStats
     from mhandling.plans.plan import Plan
     from mhandling.sim.execution.executor import ExecutedAction, Interval, RunReport
     from mhandling.sim.execution.failures import FailureRule
+    from mhandling.sim.grasp.checker import KinematicChecker
     from mhandling.sim.scene.builder import Scene
 
 #: format tag of the run report
@@ -65,6 +68,61 @@ MODES = ("kinematic", "physics")
 DT = 0.02
 #: collisions listed by ``mhandling run`` (the report has them all)
 LISTED = 10
+
+
+@dataclass(frozen=True)
+class KinematicPlan:
+    """A plan made with the kinematic check, and what made it.
+
+    Attributes:
+        plan: The plan.
+        scene: The scene it was checked in.
+        domain: The planning domain of the scenario.
+        checker: The kinematic checker (its conversions and rejections).
+        removed: Per object of the queue, the arcs the checker rejected and the planner
+            removed, in order.
+    """
+
+    plan: Plan
+    scene: Scene
+    domain: Domain
+    checker: KinematicChecker
+    removed: dict[str, list[Arc]]
+
+
+def plan_with_kinematics(
+    scenario: Scenario,
+    planner: str = "sipp",
+    *,
+    scene: Scene | None = None,
+    checker: KinematicChecker | None = None,
+    stats: PlanStats | None = None,
+    domain: Domain | None = None,
+) -> KinematicPlan:
+    """Plan a scenario's queue (FIFO, through :func:`~mhandling.planning.solve.solve`) with
+    backtracking on kinematically impossible arcs.
+
+    Args:
+        scenario: The scenario.
+        planner: ``"sipp"`` or ``"paper"``.
+        scene: Its scene, if already built.
+        checker: A checker of that scene, to read its records afterwards.
+        stats: Filled with the planner's statistics.
+        domain: Its domain (:func:`~mhandling.io.inputs.domain_of`), if already compiled.
+    """
+    from mhandling.io.inputs import domain_of
+    from mhandling.planning.planner import PlanStats
+    from mhandling.planning.solve import solve
+    from mhandling.sim.grasp.checker import make_checker
+    from mhandling.sim.scene.builder import build_scene
+
+    scene = scene if scene is not None else build_scene(scenario)
+    checker = checker if checker is not None else make_checker(scene)
+    stats = stats if stats is not None else PlanStats()
+    domain = domain if domain is not None else domain_of(scenario)
+    plan = solve(domain, planner, checker=checker, stats=stats, annotate=False)
+    removed = {o.name: list(stats.removed_arcs.get(o.name, [])) for o in domain.objects}
+    return KinematicPlan(plan, scene, domain, checker, removed)
 
 
 class UndeliverableError(PlanningError):
@@ -141,20 +199,20 @@ def run_scenario(
     """
     check_mode(mode)
     check_dispatch(dispatch)
+    from mhandling.io.inputs import domain_of
     from mhandling.plans.validate import checked_json
     from mhandling.sim.execution.failures import check_rules
-    from mhandling.sim.grasp.cartesian import domain_of
 
     domain = domain_of(scenario)
     check_rules(failures, domain)
     from mhandling.sim.render import ensure_gl
 
     ensure_gl()
-    from mhandling.sim.grasp.cartesian import plan_with_kinematics
-
-    planned = plan_with_kinematics(scenario)
-    plan, _, removed = planned
-    checked_json(plan, domain, scenario.source, {o: [a.key for a in r] for o, r in removed.items()})
+    planned = plan_with_kinematics(scenario, domain=domain)
+    removed = planned.removed
+    checked_json(
+        planned.plan, domain, scenario.source, {o: [a.key for a in r] for o, r in removed.items()}
+    )
     return _execute(
         scenario,
         planned,
@@ -172,7 +230,7 @@ def run_scenario(
 
 def _execute(
     scenario: Scenario,
-    planned: tuple[Plan, Scene, dict[str, list[Arc]]],
+    planned: KinematicPlan,
     mode: str,
     video: str | Path | None,
     progress: Callable[[float, str], None] | None,
@@ -189,7 +247,7 @@ def _execute(
     from mhandling.sim.execution.executor import Executor
     from mhandling.sim.worlds.physics import PhysicsWorld
 
-    plan, scene, removed = planned
+    plan, scene, removed = planned.plan, planned.scene, planned.removed
     events: list[tuple[float, str]] = []
 
     def on_progress(t: float, text: str) -> None:
@@ -356,14 +414,9 @@ def run_command(
     from mhandling.sim.render import ensure_gl
 
     ensure_gl()
-    from mhandling.sim.grasp.cartesian import make_checker, plan_with_kinematics
-    from mhandling.sim.scene.builder import build_scene
-
     with console.status(f"{scenario.name}: planning with the kinematic check"):
-        scene = build_scene(scenario)
-        checker = make_checker(scene)
-        planned = plan_with_kinematics(scenario, scene=scene, checker=checker)
-    plan = planned[0]
+        planned = plan_with_kinematics(scenario, domain=loaded.domain)
+    plan, checker = planned.plan, planned.checker
     if plan.skipped:
         raise UndeliverableError(scenario.source, plan, checker.rejections)
     rejected: dict[str, list[Any]] = {}
@@ -489,7 +542,6 @@ def bench_runs(
     from rich.console import Console as RichConsole
     from rich.table import Table
 
-    from mhandling.sim.grasp.cartesian import plan_with_kinematics
     from mhandling.sim.render import ensure_gl
 
     ensure_gl()
@@ -555,7 +607,6 @@ def bench_dispatch(
     from rich.table import Table
 
     from mhandling.sim.execution.executor import DISPATCH
-    from mhandling.sim.grasp.cartesian import plan_with_kinematics
     from mhandling.sim.render import ensure_gl
 
     check_mode(mode)
@@ -563,7 +614,7 @@ def bench_dispatch(
     rows: list[dict[str, Any]] = []
     for name, scenario in scenarios.items():
         planned = plan_with_kinematics(scenario)
-        row: dict[str, Any] = {"scenario": name, "planned": planned[0].makespan}
+        row: dict[str, Any] = {"scenario": name, "planned": planned.plan.makespan}
         for dispatch in DISPATCH:
             report = _execute(
                 scenario, planned, mode, None, None, fps=None, width=None, height=None,

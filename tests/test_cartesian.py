@@ -1,4 +1,4 @@
-"""GraphToCartesian, GetFailedConversion and backtracking (mhandling.sim.grasp.cartesian): object
+"""GraphToCartesian, GetFailedConversion and backtracking (mhandling.sim.grasp): object
 and
 grasp poses, step conversions, and plans that go around kinematically impossible arcs."""
 
@@ -13,30 +13,25 @@ import numpy as np
 import pytest
 import yaml
 
-from mhandling.io.inputs import load_input
+from mhandling.io.inputs import domain_of, load_input
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import Scenario, load_scenario, scenario_from_dict
+from mhandling.pipeline import plan_with_kinematics
 from mhandling.planning.domain import ArcKind, State
 from mhandling.planning.planner import PlanStats, plan_domain
 from mhandling.plans.plan import Step
 from mhandling.plans.validate import validate_plan
-from mhandling.sim.grasp.cartesian import (
+from mhandling.sim.grasp.checker import convert_plan, make_checker
+from mhandling.sim.grasp.conversion import RETREAT, RETREAT_LIFTS, StepConversion, convert_step
+from mhandling.sim.grasp.poses import (
     CARRY_CLEARANCE,
-    RETREAT,
-    RETREAT_LIFTS,
     Approach,
     Pose,
-    StepConversion,
     approach_of,
-    convert_plan,
-    convert_step,
-    domain_of,
     goal_pose,
     grasp_pose,
     initial_pose,
-    make_checker,
     object_pose,
-    plan_with_kinematics,
     slot_xy,
 )
 from mhandling.sim.scene import names
@@ -527,7 +522,8 @@ def test_kinematic_plans_of_the_bundled_scenarios_convert_step_by_step(name: str
     scenario = load_scenario(bundled_scenarios()[name])
     scene = _scene(name)
     checker = make_checker(scene)
-    plan, _, removed = plan_with_kinematics(scenario, scene=scene, checker=checker)
+    planned = plan_with_kinematics(scenario, scene=scene, checker=checker)
+    plan, removed = planned.plan, planned.removed
     assert validate_plan(plan, domain_of(scenario)) == []
     assert {o.name for o in plan.skipped} == SKIPPED[name]
     for o in plan.skipped:
@@ -548,9 +544,9 @@ def test_the_checker_caches_conversions_across_the_queue() -> None:
     scenario = load_scenario(bundled_scenarios()["two_arms_two_mobiles"])
     scene = _scene("two_arms_two_mobiles")
     cached = make_checker(scene)
-    plan, _, _ = plan_with_kinematics(scenario, scene=scene, checker=cached)
+    plan = plan_with_kinematics(scenario, scene=scene, checker=cached).plan
     uncached = make_checker(scene, cache=False)
-    again, _, _ = plan_with_kinematics(scenario, scene=scene, checker=uncached)
+    again = plan_with_kinematics(scenario, scene=scene, checker=uncached).plan
     assert again.objects == plan.objects
     assert cached.hits > 0 and cached.conversions < uncached.conversions
     assert uncached.hits == 0
@@ -593,7 +589,8 @@ def test_the_cheapest_arc_is_kinematically_impossible_and_the_plan_goes_around_i
     scene = build_scene(scenario)
     checker = make_checker(scene)
     stats = PlanStats()
-    plan, _, removed = plan_with_kinematics(scenario, scene=scene, checker=checker, stats=stats)
+    planned = plan_with_kinematics(scenario, scene=scene, checker=checker, stats=stats)
+    plan, removed = planned.plan, planned.removed
     first = checker.rejections[0]
     assert (first.obj, first.arc) == ("object1", impossible)
     assert first.conversion.failed_ee == "KL"

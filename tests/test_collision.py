@@ -13,7 +13,7 @@ import pytest
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import load_scenario
 from mhandling.sim.collision import derive_body_collision, focus_model, set_collision_fields
-from mhandling.sim.motion.planning import ArmValidity, collision_model
+from mhandling.sim.motion.validity import ArmValidity, collision_model
 from mhandling.sim.scene.builder import Scene, build_scene
 from mhandling.sim.worlds.physics import PhysicsWorld
 

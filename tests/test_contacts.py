@@ -1,5 +1,5 @@
 """The object an arm goes to take: its gripper may touch it, its links may not, in the motion
-planner (mhandling.sim.motion.planning) and in the run's contact check
+planner (mhandling.sim.motion.arm) and in the run's contact check
 (mhandling.sim.execution.executor)."""
 
 from __future__ import annotations
@@ -15,8 +15,10 @@ from mhandling.io.scenario import load_scenario
 from mhandling.plans.plan import Action, ActionType
 from mhandling.sim.execution import executor as execute
 from mhandling.sim.execution.executor import Executor
-from mhandling.sim.grasp.cartesian import Pose
-from mhandling.sim.motion.planning import ArmValidity, MotionError, gripper_geoms, plan_arm
+from mhandling.sim.grasp.poses import Pose
+from mhandling.sim.motion.arm import plan_arm
+from mhandling.sim.motion.errors import MotionError
+from mhandling.sim.motion.validity import ArmValidity, gripper_geoms
 from mhandling.sim.scene import names
 from mhandling.sim.scene.builder import Scene, build_scene
 from mhandling.sim.worlds.physics import PhysicsWorld

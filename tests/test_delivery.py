@@ -17,7 +17,7 @@ from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import Scenario, load_scenario
 from mhandling.pipeline import run_scenario
 from mhandling.sim.execution.executor import POS_TOLERANCE, ROT_TOLERANCE, Executor
-from mhandling.sim.grasp.cartesian import Pose
+from mhandling.sim.grasp.poses import Pose
 from mhandling.sim.scene.builder import models_dir
 
 #: runs longer than about 20 s on this machine (whole run: scene, kinematic plan, execution)

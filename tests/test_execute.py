@@ -11,6 +11,7 @@ import pytest
 
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import Scenario, load_scenario
+from mhandling.pipeline import plan_with_kinematics
 from mhandling.sim.execution import executor as execute
 from mhandling.sim.execution.executor import (
     POS_TOLERANCE,
@@ -18,7 +19,6 @@ from mhandling.sim.execution.executor import (
     RunReport,
     execute_kinematic,
 )
-from mhandling.sim.grasp.cartesian import plan_with_kinematics
 
 
 @functools.cache
@@ -27,7 +27,8 @@ def _scenario() -> Scenario:
 
 
 def _run(scenario: Scenario, **kwargs: Any) -> RunReport:
-    plan, scene, _ = plan_with_kinematics(scenario)
+    planned = plan_with_kinematics(scenario)
+    plan, scene = planned.plan, planned.scene
     assert not plan.skipped
     report = execute_kinematic(scene, plan, **kwargs)
     assert report.planned_occupation.keys() == report.executed_occupation.keys()

@@ -1,4 +1,4 @@
-"""Motion planning (mhandling.sim.motion.planning): arm paths with OMPL, mobile-base paths on an
+"""Motion planning (mhandling.sim.motion): arm paths with OMPL, mobile-base paths on an
 occupancy grid, time parameterisation, and the benchmark's figures."""
 
 from __future__ import annotations
@@ -15,20 +15,18 @@ import numpy as np
 import pytest
 from rich.console import Console
 
+from mhandling.bench.motion import bench_motion
 from mhandling.errors import MhandlingError
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import load_scenario
 from mhandling.sim.kinematics.ik import solve_ik
-from mhandling.sim.motion import planning as motion
-from mhandling.sim.motion.planning import (
-    ArmValidity,
-    JointPath,
-    MotionError,
-    OccupancyGrid,
-    plan_arm,
-    plan_base,
-    time_parameterize,
-)
+from mhandling.sim.motion import paths
+from mhandling.sim.motion.arm import plan_arm
+from mhandling.sim.motion.base import plan_base
+from mhandling.sim.motion.errors import MotionError
+from mhandling.sim.motion.grid import OccupancyGrid
+from mhandling.sim.motion.paths import JointPath, time_parameterize
+from mhandling.sim.motion.validity import ArmValidity
 from mhandling.sim.scene.builder import Scene, build_scene
 
 #: two configurations of KL whose straight segment collides (the arm sweeps from beside the
@@ -352,7 +350,7 @@ def test_seeded_results_repeat(scene: Scene, crate_scene: Scene) -> None:
 # ---------------------------------------------------------------------------------- timing
 
 
-def finite_differences(traj: motion.Trajectory, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def finite_differences(traj: paths.Trajectory, dt: float) -> tuple[np.ndarray, np.ndarray]:
     ts = np.arange(0.0, traj.duration + dt, dt)
     q = traj.sample_many(ts)
     v = np.diff(q, axis=0) / dt
@@ -365,8 +363,8 @@ def test_time_parameterisation_respects_the_limits(scene: Scene) -> None:
     # a short extra segment never reaches its cruise speed
     tail = path.waypoints[-1] + np.array([0.02, 0, 0, 0, 0, 0, 0.01])
     path = JointPath(path.joints, np.vstack([path.waypoints, tail]))
-    vmax = np.array(motion.ARM_VMAX)
-    amax = np.array(motion.ARM_AMAX)
+    vmax = np.array(paths.ARM_VMAX)
+    amax = np.array(paths.ARM_AMAX)
     traj = time_parameterize(path, vmax, amax)
     assert traj.duration == traj.times[-1] > 0
     for k, w in enumerate(path.waypoints):  # through every waypoint, at rest
@@ -397,10 +395,10 @@ def test_time_parameterisation_of_a_mobile_base() -> None:
     traj = time_parameterize(path)
     v, a = finite_differences(traj, 1e-3)
     planar = np.linalg.norm(v[:, :2], axis=1)
-    assert np.max(planar) <= motion.BASE_VMAX[0] + 1e-9  # speed in the plane, not per axis
-    assert np.max(planar) > 0.99 * motion.BASE_VMAX[0]
-    assert np.max(np.abs(v[:, 2])) <= motion.BASE_VMAX[2] + 1e-9
-    assert np.max(np.linalg.norm(a[:, :2], axis=1)) <= motion.BASE_AMAX[0] + 1e-6
+    assert np.max(planar) <= paths.BASE_VMAX[0] + 1e-9  # speed in the plane, not per axis
+    assert np.max(planar) > 0.99 * paths.BASE_VMAX[0]
+    assert np.max(np.abs(v[:, 2])) <= paths.BASE_VMAX[2] + 1e-9
+    assert np.max(np.linalg.norm(a[:, :2], axis=1)) <= paths.BASE_AMAX[0] + 1e-6
     assert np.allclose(traj.sample(traj.duration), path.goal)
     # without the group, each axis on its own
     per_axis = time_parameterize(path, groups=())
@@ -412,7 +410,7 @@ def test_time_parameterisation_of_a_mobile_base() -> None:
 
 def test_bench_motion_reports_planning_and_check_costs(scene: Scene) -> None:
     out = io.StringIO()
-    rows = motion.bench_motion(
+    rows = bench_motion(
         {"two_arms_two_mobiles": scene},
         queries=4,
         blocked=2,
@@ -436,7 +434,8 @@ def test_planning_prints_nothing() -> None:
         "from mhandling.io.resources import bundled_scenarios\n"
         "from mhandling.io.scenario import load_scenario\n"
         "from mhandling.sim.scene.builder import build_scene\n"
-        "from mhandling.sim.motion.planning import MotionError, plan_arm\n"
+        "from mhandling.sim.motion.arm import plan_arm\n"
+        "from mhandling.sim.motion.errors import MotionError\n"
         "s = build_scene(load_scenario(bundled_scenarios()['two_arms_two_mobiles']))\n"
         "d = s.data_at_home()\n"
         "a = np.array([-1.2, 0.9, 0.0, -1.0, 0.0, 0.8, 0.0])\n"

@@ -15,17 +15,14 @@ import yaml
 
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import load_scenario
-from mhandling.pipeline import run_scenario
+from mhandling.pipeline import plan_with_kinematics, run_scenario
 from mhandling.plans.plan import Plan
 from mhandling.sim.execution import executor as execute
-from mhandling.sim.grasp.cartesian import Pose, StepConversion, convert_step, plan_with_kinematics
-from mhandling.sim.motion.planning import (
-    JointPath,
-    Trajectory,
-    plan_arm,
-    plan_base,
-    time_parameterize,
-)
+from mhandling.sim.grasp.conversion import StepConversion, convert_step
+from mhandling.sim.grasp.poses import Pose
+from mhandling.sim.motion.arm import plan_arm
+from mhandling.sim.motion.base import plan_base
+from mhandling.sim.motion.paths import JointPath, Trajectory, time_parameterize
 from mhandling.sim.scene import names
 from mhandling.sim.scene.builder import GRIPPER_OPEN, Scene, build_scene, geom_entity
 from mhandling.sim.worlds.physics import (
@@ -52,7 +49,8 @@ PALLET_BOUND = 0.005  # m
 
 @functools.cache
 def _planned(name: str) -> tuple[Plan, Scene]:
-    plan, scene, _ = plan_with_kinematics(load_scenario(bundled_scenarios()[name]))
+    planned = plan_with_kinematics(load_scenario(bundled_scenarios()[name]))
+    plan, scene = planned.plan, planned.scene
     return plan, scene
 
 

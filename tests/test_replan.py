@@ -18,7 +18,7 @@ from mhandling.envs.handling import HandlingEnv
 from mhandling.io.inputs import load_input
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import Scenario, scenario_from_dict
-from mhandling.pipeline import run_command
+from mhandling.pipeline import plan_with_kinematics, run_command
 from mhandling.plans.plan import ActionType, Plan, Step
 from mhandling.sim.execution.executor import (
     POS_TOLERANCE,
@@ -36,7 +36,6 @@ from mhandling.sim.execution.failures import (
     check_rules,
     parse_rule,
 )
-from mhandling.sim.grasp.cartesian import plan_with_kinematics
 from mhandling.sim.scene.builder import Scene
 from tests.test_bad_input import expect_error
 
@@ -57,7 +56,8 @@ def _scenario(name: str, objects: int | None = None, **types: Any) -> Scenario:
 
 @functools.cache
 def _planned(name: str, objects: int | None = None) -> tuple[Plan, Scene]:
-    plan, scene, _ = plan_with_kinematics(_scenario(name, objects))
+    planned = plan_with_kinematics(_scenario(name, objects))
+    plan, scene = planned.plan, planned.scene
     assert not plan.skipped
     return plan, scene
 
@@ -187,7 +187,8 @@ def test_a_failed_arc_is_replanned_locally_with_another_grasp() -> None:
     # ("crown"), the same geometry as "top": when KL's take with "top" fails, the local replan
     # keeps the end-effectors (KL, M1, KR, the tables) and takes the object with "crown"
     sc = _scenario("two_arms_one_mobile", 1, cylinder={"crown": ["top"]})
-    plan, scene, _ = plan_with_kinematics(sc)
+    planned = plan_with_kinematics(sc)
+    plan, scene = planned.plan, planned.scene
     first = plan.planned[0].steps[0]
     assert first.target.ee == "KL"
     rule = FailureRule(arc=arc_text(first))

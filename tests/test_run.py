@@ -20,12 +20,12 @@ from mhandling.io.scenario import Scenario, load_scenario, scenario_from_dict
 from mhandling.pipeline import (
     RUN_FORMAT,
     RunModeError,
+    plan_with_kinematics,
     run_command,
     run_scenario,
 )
 from mhandling.sim.execution import executor as execute
 from mhandling.sim.execution.executor import execute_kinematic
-from mhandling.sim.grasp.cartesian import plan_with_kinematics
 from mhandling.sim.video import VideoRecorder, expected_frames
 
 DT = 0.02
@@ -43,7 +43,8 @@ def _one_object() -> Scenario:
 
 
 def test_a_run_is_recorded_at_a_fixed_frame_rate(tmp_path: Path) -> None:
-    plan, scene, _ = plan_with_kinematics(_one_object())
+    planned = plan_with_kinematics(_one_object())
+    plan, scene = planned.plan, planned.scene
     out = tmp_path / "sub" / "run.mp4"
     with VideoRecorder(scene.model, out, fps=5, width=160, height=120) as rec:
         report = execute_kinematic(scene, plan, dt=DT, on_step=rec)

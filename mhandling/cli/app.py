@@ -211,7 +211,7 @@ def plan(
     with console.status(status):
         checker = None
         if kinematics:
-            from mhandling.sim.grasp.cartesian import make_checker
+            from mhandling.sim.grasp.checker import make_checker
             from mhandling.sim.scene.builder import build_scene
 
             checker = make_checker(build_scene(_scenario_of(input)))
@@ -558,9 +558,9 @@ def bench_motion_cmd(
     """RRT-Connect planning times over arm queries of the bundled scenes, the cost of the
     collision checks inside planning against the bare MuJoCo check, and the wall time of
     whole runs in both modes with their ratio of simulated to wall time."""
+    from mhandling.bench.motion import bench_motion
     from mhandling.io.resources import bundled_scenarios
     from mhandling.pipeline import bench_runs
-    from mhandling.sim.motion.planning import bench_motion
 
     bench_motion(queries=queries, seed=seed, console=console)
     names = runs or list(bundled_scenarios())

@@ -111,8 +111,8 @@ class KinematicBackend:
             raise ModeUnavailableError(
                 f"mode {self.mode!r} needs a scenario with a scene; {env.source} has none"
             )
+        from mhandling.io.inputs import domain_of
         from mhandling.sim.execution.failures import FailureSpecError, check_rules, parse_rule
-        from mhandling.sim.grasp.cartesian import domain_of
 
         self.env = env
         self.dt = dt
@@ -166,7 +166,7 @@ class KinematicBackend:
 
     def checker(self) -> Any:
         if self._checker is None:
-            from mhandling.sim.grasp.cartesian import make_checker
+            from mhandling.sim.grasp.checker import make_checker
 
             self._checker = make_checker(self.scene)
         return self._checker

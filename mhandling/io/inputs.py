@@ -53,17 +53,22 @@ def resolve_path(text: str) -> tuple[str, Path]:
     return "scenario", path
 
 
+def domain_of(scenario: Scenario) -> Domain:
+    """The planning domain of a scenario, compiled through the in-memory configuration
+    database (the one scenario -> domain rule)."""
+    con = to_memory(scenario)
+    try:
+        return domain_from_db(con, scenario.source)
+    finally:
+        con.close()
+
+
 def load_input(text: str) -> Loaded:
     """Resolve and load an INPUT; raise an :class:`InputError` subclass on any defect."""
     kind, path = resolve_path(text)
     if kind == "scenario":
         scenario = load_scenario(path)
-        con = to_memory(scenario)
-        try:
-            domain = domain_from_db(con, str(path))
-        finally:
-            con.close()
-        return Loaded(domain, scenario, str(path))
+        return Loaded(domain_of(scenario), scenario, str(path))
     if kind == "database":
         return Loaded(load_domain_db(path), None, str(path))
     return Loaded(load_domain_json(path), None, str(path))

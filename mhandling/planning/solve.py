@@ -8,6 +8,8 @@ makespan over the bound, minus one). The bound is the best one known: the combin
 :mod:`mhandling.planning.bounds`, or CP-SAT's own bound when the plan comes from CP-SAT with
 durations it
 did not round (a bound over the plans of its model: simple paths, one visit per end-effector).
+With ``annotate=False`` the plan is the planner's own, without these fields (the FIFO order then
+plans the queue once with :func:`~mhandling.planning.planner.plan_domain`).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from mhandling.errors import PlanningError
 from mhandling.planning.bounds import lower_bound
 from mhandling.planning.domain import Domain
 from mhandling.planning.order import ORDERS, plan_ordered
-from mhandling.planning.planner import PLANNERS, Checker
+from mhandling.planning.planner import PLANNERS, Checker, PlanStats, plan_domain
 from mhandling.plans.plan import Plan
 
 ALL_PLANNERS = (*PLANNERS, "cpsat")
@@ -34,6 +36,8 @@ def solve(
     seed: int = 0,
     backend: str = "processes",
     check: bool | None = None,
+    annotate: bool = True,
+    stats: PlanStats | None = None,
 ) -> Plan:
     """Plan ``domain``; see the module docstring.
 
@@ -50,6 +54,11 @@ def solve(
         check: Whether the planner validates its plan before returning it (default: the
             environment variable ``MHANDLING_CHECK_PLANS``,
             :func:`mhandling.plans.validate.checking`).
+        annotate: Whether to write the order fields and the lower bound into ``plan.extra``
+            (so into its JSON); ``False`` gives the planner's plan as it is (the kinematic runs
+            embed it so).
+        stats: Filled with the planner's statistics (``sipp`` and ``paper`` in the FIFO order
+            without ``annotate`` only: the order search plans through its own queue).
 
     Raises:
         PlanningError: For an unknown or unsupported combination of options.
@@ -74,6 +83,10 @@ def solve(
             workers=2 if workers is None else workers,
             check=check,
         )
+    elif order == "fifo" and not annotate:
+        plan = plan_domain(
+            domain, planner, checker=checker, timing=timing, stats=stats, check=check
+        )
     else:
         plan = plan_ordered(
             domain,
@@ -87,7 +100,8 @@ def solve(
             backend=backend,
             check=check,
         )
-    annotate_bound(domain, plan)
+    if annotate:
+        annotate_bound(domain, plan)
     return plan
 
 

@@ -54,14 +54,15 @@ class ExpertPolicy:
 
     def replan(self) -> Plan:
         """Plan the current episode's queue; return the plan."""
-        from mhandling.planning.planner import plan_domain
+        from mhandling.planning.solve import solve
 
         base = self._base()
-        plan = plan_domain(
+        plan = solve(
             base.domain,
             self.planner or base.planner,
             timing="early",
             checker=base.backend.checker(),
+            annotate=False,
         )
         tb = base.tables
         sequence = []

@@ -111,30 +111,19 @@ import mujoco
 import numpy as np
 
 from mhandling.errors import MhandlingError
+from mhandling.io.inputs import domain_of
 from mhandling.planning.domain import Arc, Domain, ObjectSpec, State
 from mhandling.plans.plan import Action, ActionType, Command, Plan, Step, holds_of
 from mhandling.sim.execution.failures import FailureInjector, FailureRule, check_rules
-from mhandling.sim.grasp.cartesian import (
-    Pose,
-    StepConversion,
-    convert_step,
-    domain_of,
-    goal_pose,
-    grasp_point,
-)
+from mhandling.sim.grasp.conversion import StepConversion, convert_step
+from mhandling.sim.grasp.poses import Pose, goal_pose, grasp_point
 from mhandling.sim.kinematics.ik import PENETRATION as MOTION_PENETRATION
-from mhandling.sim.motion.planning import (
-    BASE_HEADROOM,
-    JointPath,
-    MotionError,
-    OccupancyGrid,
-    Trajectory,
-    base_footprint,
-    gripper_geoms,
-    plan_arm,
-    plan_base,
-    time_parameterize,
-)
+from mhandling.sim.motion.arm import plan_arm
+from mhandling.sim.motion.base import BASE_HEADROOM, base_footprint, plan_base
+from mhandling.sim.motion.errors import MotionError
+from mhandling.sim.motion.grid import OccupancyGrid
+from mhandling.sim.motion.paths import JointPath, Trajectory, time_parameterize
+from mhandling.sim.motion.validity import gripper_geoms
 from mhandling.sim.scene.builder import Scene, geom_entity
 from mhandling.sim.worlds.kinematic import Holder, KinematicWorld
 
@@ -1444,7 +1433,7 @@ class Executor:
     @property
     def checker(self) -> Callable:
         if self._checker is None:
-            from mhandling.sim.grasp.cartesian import make_checker
+            from mhandling.sim.grasp.checker import make_checker
 
             self._checker = make_checker(self.scene)
         return self._checker

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from mhandling.sim.grasp.cartesian import Pose
+from mhandling.sim.grasp.poses import Pose
 from mhandling.sim.scene.builder import Scene
 
 

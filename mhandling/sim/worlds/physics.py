@@ -50,7 +50,7 @@ few calls, as it drives its kinematic world:
   pad, measured with ``mj_geomDistance``): the weld holds, the fingers show the grasp, and an
   arm that has let go leaves without touching the object before its fingers are open again.
   An object farther than :data:`GRASP_REACH` from the tool centre point cannot be grasped
-  (:class:`GraspError`, a :class:`~mhandling.sim.motion.planning.MotionError`, from
+  (:class:`GraspError`, a :class:`~mhandling.sim.motion.errors.MotionError`, from
   :meth:`PhysicsWorld.check_grasp`). A previous arm holder lets go (an exchange between two
   hands).
 * :meth:`PhysicsWorld.release` puts an object down on a passive holder (a table, a tray, a
@@ -94,8 +94,8 @@ import mujoco
 import numpy as np
 
 from mhandling.sim.collision import set_collision_fields
-from mhandling.sim.grasp.cartesian import Pose
-from mhandling.sim.motion.planning import MotionError
+from mhandling.sim.grasp.poses import Pose
+from mhandling.sim.motion.errors import MotionError
 from mhandling.sim.scene import names
 from mhandling.sim.scene.builder import GRIPPER_OPEN, Scene
 from mhandling.sim.worlds.kinematic import Holder, KinematicWorld
