@@ -16,10 +16,10 @@ import pytest
 import yaml
 
 from mhandling.geometry import Box
-from mhandling.sim.kinematics import ik
+from mhandling.sim.kinematics import ik, reach
 from mhandling.sim.scene import names
 
-EE = ik.REACH_EE
+EE = reach.REACH_EE
 TCP = names.tcp_site(EE)
 ARM = names.arm_joints(EE)
 BASE = (0.0, 0.0, 0.4, 0.0)  # an arm on a 0.4 m pedestal, facing +x
@@ -28,21 +28,21 @@ BASE = (0.0, 0.0, 0.4, 0.0)  # an arm on a 0.4 m pedestal, facing +x
 def _scene(spec: mujoco.MjSpec) -> tuple[mujoco.MjModel, mujoco.MjData]:
     model = spec.compile()
     data = mujoco.MjData(model)
-    data.qpos[:] = ik.home_qpos(model)
+    data.qpos[:] = reach.home_qpos(model)
     mujoco.mj_forward(model, data)
     return model, data
 
 
 @pytest.fixture(scope="module")
 def arm() -> tuple[mujoco.MjModel, mujoco.MjData]:
-    return _scene(ik.reach_spec("kuka_lwr4", BASE))
+    return _scene(reach.reach_spec("kuka_lwr4", BASE))
 
 
 @pytest.fixture(scope="module")
 def walled() -> tuple[mujoco.MjModel, mujoco.MjData]:
     """The arm with a thin wall in front of it in the plane y = 0; the arm starts turned to
     the +y side of the wall (joint 1 at 0.6 rad)."""
-    spec = ik.reach_spec("kuka_lwr4", BASE)
+    spec = reach.reach_spec("kuka_lwr4", BASE)
     spec.worldbody.add_geom(
         name="wall", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.3, 0.02, 0.4], pos=[0.6, 0.0, 0.8]
     )
@@ -86,7 +86,7 @@ def _penetrations(model: mujoco.MjModel, q: np.ndarray) -> list[tuple[str, str]]
 def test_reaches_points_in_front_within_a_millimetre(arm, target) -> None:
     model, data = arm
     q_before = data.qpos.copy()
-    pairs = ik.arm_collision_pairs(model, names.prefix(EE), [ik.FLOOR])
+    pairs = ik.arm_collision_pairs(model, names.prefix(EE), [reach.FLOOR])
     r = ik.solve_ik(model, data, TCP, ARM, target, collision_pairs=pairs)
     assert r.success and r.in_limits and r.collision_free and r.contacts == []
     assert r.pos_error <= 1e-3 and r.rot_error == 0.0
@@ -156,7 +156,7 @@ def _consistent(model: mujoco.MjModel, r: ik.IKResult) -> None:
 @pytest.mark.parametrize("target", [(0.55, -0.3, 0.6), (0.6, -0.21, 0.73), (0.66, -0.29, 0.55)])
 def test_obstacle_between_start_and_target(walled, target) -> None:
     model, data = walled
-    pairs = ik.arm_collision_pairs(model, names.prefix(EE), ["wall", ik.FLOOR])
+    pairs = ik.arm_collision_pairs(model, names.prefix(EE), ["wall", reach.FLOOR])
     # with collision avoidance for every pair, no attempt ends penetrating anything
     guarded = ik.solve_ik(model, data, TCP, ARM, target, collision_pairs=pairs, restarts=0)
     _consistent(model, guarded)
@@ -191,7 +191,7 @@ def test_target_inside_an_obstacle_is_reported(walled) -> None:
 
 
 def test_mobile_manipulator_moves_its_base_to_reach_far(arm) -> None:
-    model, data = _scene(ik.reach_spec("mobile_manipulator", (0.0, 0.0, 0.0, 0.0)))
+    model, data = _scene(reach.reach_spec("mobile_manipulator", (0.0, 0.0, 0.0, 0.0)))
     target = (2.0, 0.5, 0.6)
     fixed = ik.solve_ik(model, data, TCP, ARM, target, restarts=1)
     assert not fixed.success and fixed.pos_error > 0.5
@@ -206,7 +206,7 @@ def test_mobile_manipulator_moves_its_base_to_reach_far(arm) -> None:
 
 
 def test_reach_cuboid_top_grasps() -> None:
-    r = ik.reach_cuboid("kuka_lwr4", base=BASE)
+    r = reach.reach_cuboid("kuka_lwr4", base=BASE)
     assert r.box.contains((0.5, 0.0, 0.3))
     assert not r.box.contains((2.0, 0.0, 0.3))
     assert r.reachable_fraction >= 0.95
@@ -214,7 +214,7 @@ def test_reach_cuboid_top_grasps() -> None:
     assert np.all(r.points[:, 2] > 0.0)
     # the box lies in front of the arm
     assert r.box.lo[0] > BASE[0]
-    line = ik.format_reach_yaml(r.box)
+    line = reach.format_reach_yaml(r.box)
     entry = yaml.safe_load(f"reach:\n  {line}\n")["reach"][0]
     assert all(lo < hi for lo, hi in zip(entry["min"], entry["max"], strict=True))
     assert r.box.contains_box(Box(tuple(entry["min"]), tuple(entry["max"])))
@@ -223,19 +223,19 @@ def test_reach_cuboid_top_grasps() -> None:
 
 def test_reach_cuboid_is_deterministic_for_a_seed() -> None:
     kw = dict(base=(1.0, -0.5, 0.4, 90.0), samples=400, lattice=4, rounds=1, orientation="any")
-    a = ik.reach_cuboid("kuka_lwr4", seed=3, **kw)
-    b = ik.reach_cuboid("kuka_lwr4", seed=3, **kw)
+    a = reach.reach_cuboid("kuka_lwr4", seed=3, **kw)
+    b = reach.reach_cuboid("kuka_lwr4", seed=3, **kw)
     assert a.box == b.box and a.reachable_fraction == b.reachable_fraction
     np.testing.assert_array_equal(a.points, b.points)
     assert a.box.lo[1] > -0.5  # facing +y: in front of the base
-    c = ik.reach_cuboid("kuka_lwr4", seed=4, **kw)
+    c = reach.reach_cuboid("kuka_lwr4", seed=4, **kw)
     assert not np.array_equal(a.points, c.points)
 
 
 def test_format_reach_yaml_rounds_inwards_to_centimetres() -> None:
     box = Box((0.123, -0.456, 0.3), (0.789, 0.5, 1.0))
-    assert ik.format_reach_yaml(box) == "- {min: [0.13, -0.45, 0.3], max: [0.78, 0.5, 1.0]}"
-    two = ik.format_reach_yaml([box, Box((-0.004, 0.0, 0.0), (0.004, 1.0, 2.0))])
+    assert reach.format_reach_yaml(box) == "- {min: [0.13, -0.45, 0.3], max: [0.78, 0.5, 1.0]}"
+    two = reach.format_reach_yaml([box, Box((-0.004, 0.0, 0.0), (0.004, 1.0, 2.0))])
     assert two.splitlines()[1] == "- {min: [0.0, 0.0, 0.0], max: [0.0, 1.0, 2.0]}"
 
 
@@ -256,7 +256,7 @@ def test_ik_time_per_pose(arm) -> None:
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, scratch.site(TCP).xmat)
         targets.append((scratch.site(TCP).xpos.copy(), quat))
-    pairs = ik.arm_collision_pairs(model, names.prefix(EE), [ik.FLOOR])
+    pairs = ik.arm_collision_pairs(model, names.prefix(EE), [reach.FLOOR])
     lines = []
     for label, kwargs in [
         ("position", {}),

@@ -482,7 +482,7 @@ def reach(
     seed: Annotated[int, typer.Option()] = 0,
 ) -> None:
     """Sample an arm's reachable region and print the cuboid a scenario file uses."""
-    from mhandling.sim.kinematics.ik import format_reach_yaml, reach_cuboid
+    from mhandling.sim.kinematics.reach import format_reach_yaml, reach_cuboid
 
     _check_choice(orientation, ("top", "any"), "--orientation")
     model, pose = _arm_of(arm)
