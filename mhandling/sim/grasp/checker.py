@@ -17,9 +17,7 @@ from mhandling.plans.plan import Plan, Step
 from mhandling.sim.grasp.context import _Context, _ctx
 from mhandling.sim.grasp.conversion import StepConversion, convert_step
 from mhandling.sim.grasp.poses import _pose_in_plan
-from mhandling.sim.scene.builder import (
-    Scene,
-)
+from mhandling.sim.scene.builder import Scene
 
 
 @dataclass(frozen=True)

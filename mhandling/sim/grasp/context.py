@@ -15,10 +15,7 @@ import numpy as np
 from mhandling.io.scenario import ObjectEntry
 from mhandling.sim.kinematics.ik import arm_collision_pairs, collision_geoms
 from mhandling.sim.scene import names
-from mhandling.sim.scene.builder import (
-    EEInfo,
-    Scene,
-)
+from mhandling.sim.scene.builder import EEInfo, Scene
 
 if TYPE_CHECKING:
     from mhandling.sim.grasp.poses import Pose

@@ -32,10 +32,7 @@ from mhandling.sim.grasp.poses import (
 )
 from mhandling.sim.kinematics.ik import PENETRATION, solve_ik
 from mhandling.sim.scene import names
-from mhandling.sim.scene.builder import (
-    GRIPPER_OPEN,
-    Scene,
-)
+from mhandling.sim.scene.builder import GRIPPER_OPEN, Scene
 
 #: gap [m] from a closed finger's inner face to the tcp's closing axis (jaw gap 2 * (0.002 + q))
 FINGER_INNER = 0.002

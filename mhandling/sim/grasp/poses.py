@@ -23,12 +23,7 @@ from mhandling.planning.domain import State
 from mhandling.sim.grasp.context import _Context, _ctx
 from mhandling.sim.kinematics.reachability import Z_TOL
 from mhandling.sim.scene import names
-from mhandling.sim.scene.builder import (
-    EEInfo,
-    Scene,
-    _object_bottom,
-    _quat_from_euler_deg,
-)
+from mhandling.sim.scene.builder import EEInfo, Scene, _object_bottom, _quat_from_euler_deg
 
 #: faces whose grasps approach from above the object (along its -z)
 TOP_FACES = frozenset({"top", "upper", "rim"})

@@ -17,9 +17,7 @@ import mujoco
 import numpy as np
 import ompl.base as ob
 
-from mhandling.sim.collision import (
-    subtree_mask,
-)
+from mhandling.sim.collision import subtree_mask
 from mhandling.sim.motion.errors import MotionError
 from mhandling.sim.motion.grid import OccupancyGrid, geom_corners
 from mhandling.sim.motion.paths import JointPath
