@@ -2,8 +2,9 @@
 change (``scripts/compare_outputs.py`` compares the folders; plans must be byte-identical).
 
 Usage: ``python scripts/plan_outputs.py OUT_DIR``, run from the checkout to measure with it
-first on ``PYTHONPATH``. Line factories (arms, mobile robots, conveyors) and the random domains of the
-tests, each planned with ``sipp`` and ``paper``, timings ``late`` and ``early``, order ``fifo``
+first on ``PYTHONPATH``. Line factories (arms, mobile robots, conveyors) and the random domains
+of the tests, each planned with ``sipp`` and ``paper``, timings ``late`` and ``early``, order
+``fifo``
 (and ``best`` for queues of at most six objects).
 """
 

@@ -1,6 +1,7 @@
 """The one planning entry point: :func:`solve` runs every planner and queue order and adds the
 plan's lower bound and gap (:func:`annotate_bound`: ``lower_bound`` [s], ``lower_bound_source``
-and ``gap`` in the plan's ``extra``). See docs/planners.md.
+and ``gap`` in the plan's ``extra``); with ``annotate=False`` the plan is the planner's own,
+without these fields (the FIFO order then plans the queue once). See docs/planners.md.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from mhandling.options import Order, Planner
 from mhandling.planning.bounds import lower_bound
 from mhandling.planning.domain import Domain
 from mhandling.planning.order import plan_ordered
-from mhandling.planning.planner import Checker
+from mhandling.planning.planner import Checker, PlanStats, plan_domain
 from mhandling.plans.plan import Plan
 
 
@@ -26,6 +27,8 @@ def solve(
     seed: int = 0,
     backend: str = "processes",
     check: bool | None = None,
+    annotate: bool = True,
+    stats: PlanStats | None = None,
 ) -> Plan:
     """Plan ``domain`` with ``planner`` in the queue order ``order``, and write the lower bound
     and the gap to it into the plan's ``extra`` (:func:`annotate_bound`).
@@ -43,6 +46,11 @@ def solve(
         check: Whether the planner validates its plan before returning it (default: the
             environment variable ``MHANDLING_CHECK_PLANS``,
             :func:`mhandling.plans.validate.checking`).
+        annotate: Whether to write the order fields and the lower bound into ``plan.extra``
+            (so into its JSON); ``False`` gives the planner's plan as it is (the kinematic runs
+            embed it so).
+        stats: Filled with the planner's statistics (``sipp`` and ``paper`` in the FIFO order
+            without ``annotate`` only: the order search plans through its own queue).
 
     Raises:
         PlanningError: For an unknown or unsupported combination of options.
@@ -65,6 +73,10 @@ def solve(
             workers=2 if workers is None else workers,
             check=check,
         )
+    elif order == "fifo" and not annotate:
+        plan = plan_domain(
+            domain, planner, checker=checker, timing=timing, stats=stats, check=check
+        )
     else:
         plan = plan_ordered(
             domain,
@@ -78,7 +90,8 @@ def solve(
             backend=backend,
             check=check,
         )
-    annotate_bound(domain, plan)
+    if annotate:
+        annotate_bound(domain, plan)
     return plan
 
 
