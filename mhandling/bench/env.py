@@ -1,15 +1,10 @@
-"""``mhandling bench env``: how fast the handling environments step.
+"""Environment benchmark (``mhandling bench env``): how fast the handling environments step.
 
-For each registered environment, in ``abstract`` mode on the unwrapped environment (no
-Gymnasium checker wrappers): steps per second of a uniformly random policy over the allowed
-actions (the mask computed at every step, the sampling included), and steps per second of the
-expert (its planning at every reset included), with its mean makespan. In ``kinematic`` mode:
-arcs that the expert started per second of wall time (each one's motions planned with OMPL
-and run in MuJoCo; the scene built once beforehand, the expert's planning with the kinematic
-check at reset included), and how the episode went (``done`` with its executed makespan, or
-where it stopped: truncated, or out of wall time); environments without a scene have none.
-Each figure runs for about ``seconds`` seconds of wall time (the kinematic one up to five
-times that) on one core.
+Per registered environment, unwrapped: abstract steps per second of a random masked policy and
+of the expert (its planning at every reset included, with its mean makespan), and in kinematic
+mode the arcs the expert starts per second of wall time and how that episode went. Each figure
+runs for about ``seconds`` of wall time (the kinematic one up to five times that) on one core.
+See docs/benchmarks.md.
 """
 
 from __future__ import annotations
@@ -91,6 +86,19 @@ def bench_one(env_id: str, seconds: float = 1.0, seed: int = 0) -> EnvBench:
     return EnvBench(env_id, random_rate, expert_rate, mean, rate, outcome)
 
 
+def env_ids_of(names: list[str]) -> list[str]:
+    """The registered id of each environment name (``mhandling/`` optional) or scenario, as
+    :func:`mhandling.policies.rollout.make_env` makes it."""
+    from mhandling.policies.rollout import make_env
+
+    ids = []
+    for name in names:
+        made = make_env(name)
+        ids.append(made.spec.id if made.spec is not None else name)
+        made.close()
+    return ids
+
+
 def bench_env(
     env_ids: list[str] | None = None,
     *,
@@ -101,14 +109,21 @@ def bench_env(
     """Run and print the benchmark; return its figures."""
     from mhandling.envs.registration import env_ids as registered
 
+    out = [bench_one(env_id, seconds, seed) for env_id in env_ids or registered()]
     console = console or Console()
+    console.print(env_table(out))
+    console.print(
+        f"target: at least {TARGET_STEPS:,} abstract steps/s for mhandling/TwoArmsTwoMobiles-v0"
+    )
+    return out
+
+
+def env_table(rows: list[EnvBench]) -> Table:
+    """The figures of :func:`bench_env` as a rich table."""
     table = Table(title="mhandling/<env>: steps (decisions) per second, one core, unwrapped")
     for col in ("env", "random/s", "expert/s", "makespan [s]", "kin. arcs/s", "kinematic"):
         table.add_column(col, justify="left" if col in ("env", "kinematic") else "right")
-    out = []
-    for env_id in env_ids or registered():
-        r = bench_one(env_id, seconds, seed)
-        out.append(r)
+    for r in rows:
         table.add_row(
             r.env_id.removeprefix("mhandling/"),
             f"{r.random_steps_per_s:,.0f}",
@@ -117,8 +132,4 @@ def bench_env(
             "-" if r.kinematic_arcs_per_s is None else f"{r.kinematic_arcs_per_s:,.0f}",
             r.kinematic,
         )
-    console.print(table)
-    console.print(
-        f"target: at least {TARGET_STEPS:,} abstract steps/s for mhandling/TwoArmsTwoMobiles-v0"
-    )
-    return out
+    return table

@@ -1,62 +1,19 @@
-"""Simulation benchmarks: what a MuJoCo scene costs to build, step, and check for arm collisions.
+"""Simulation benchmark (``mhandling bench sim``): what a MuJoCo scene costs to build, step, and
+check for arm collisions.
 
 :func:`bench_sim` takes scene builders (name -> a function of no arguments returning an
-:class:`mujoco.MjModel`) and measures, per scene:
-
-- **build** [ms]: one call of the builder, compilation included.
-- **step** [µs]: the median of single :func:`mujoco.mj_step` calls, timed one by one, after the
-  scene has settled. The state starts at the ``home`` keyframe when there is one, and the
-  controls are held there. MuJoCo keyframes store controls, and the models' keyframes hold their
-  pose. Without a keyframe the controls are zero. Controls that are literally zero would send
-  every position actuator to zero. In a factory that would drive all the mobile bases to the
-  world origin, into one another, and the step would be timing that pile-up instead of the
-  scene.
-- **forward** [µs]: the median of :func:`mujoco.mj_forward` calls on the settled state.
-- **check** [µs]: the median cost of one collision check of an arm configuration with
-  :class:`ArmCollisionChecker`: a random configuration within the joint limits, forward
-  kinematics, and the number of penetrating contacts (distance < 0) that involve the arm's
-  moving geoms. The arm is the first one found: the first joint named ``joint1`` or
-  ``<prefix>/joint1``, as in :func:`mhandling.sim.scene.names.arm_joints`.
-- **full** [µs]: the same check done directly, for comparison: :func:`mujoco.mj_kinematics`
-  and :func:`mujoco.mj_collision` on the whole model, keeping only the contacts that involve
-  the arm. ``agree`` says whether both checks counted the same contacts on every configuration
-  tried.
-
-Times are wall-clock medians on one core. Each includes the cost of one call from Python to
-the binding, about 0.1 to 0.3 µs.
-
-How the check is made cheaper: :class:`ArmCollisionChecker` works on a copy of the model whose
-collision bitmasks are rewritten so that :func:`mujoco.mj_collision` only produces contacts that
-involve the arm. Every geom that does not move with the arm gets ``contype = 0``, and
-``conaffinity`` set to a spare bit ``B`` when it could touch an arm geom (0 otherwise). The arm's
-geoms get ``B`` added to their ``contype``. Two geoms collide when
-``(contype1 & conaffinity2) | (contype2 & conaffinity1)`` is not zero. So pairs of two
-environment geoms never collide, an arm geom still meets every environment geom it could meet
-before, and pairs of two arm geoms (self-collision) keep their own bits. The parent-child
-filter and ``<exclude>`` still apply. The narrow phase then skips every contact between
-objects, tables and robots that do not belong to the arm. Objects resting on a table, for
-example, cost nothing. The cost that remains is the forward kinematics of the whole tree and
-the broad phase over the geoms that can collide. On the model scenes and on a factory of two
-arms with grippers, two mobile bases, a table and four objects, the copy counted the same
-contacts as the full check on every one of thousands of random configurations. On the
-one-arm scenes it is as fast as the full check (about 4 µs). On the factory it took half the
-time: 13 µs against 28 µs, most of the difference being the filtering of the other contacts
-in Python. The rewriting itself lives in :func:`mhandling.sim.collision.focus_model`, which
-motion planning uses too.
-
-Other ways were rejected. Pairwise :func:`mujoco.mj_geomDistance` costs one Python call per
-pair, about a microsecond each, and an arm meets tens of geoms. Calling
-:func:`mujoco.mj_forward` also runs the dynamics, which makes it two to three times slower.
-The copy's per-body aggregates (``body_contype``, ``body_conaffinity``, ``body_margin``) are
-derived again from the rewritten geoms (:func:`mhandling.sim.collision.set_collision_fields`):
-MuJoCo 4.1 prunes body pairs on them, and stale ones silently drop contacts.
-
-The targets (reported, not enforced): a factory with two arms and two mobile robots steps in
-under :data:`TARGET_STEP_US`, and one arm check takes under :data:`TARGET_CHECK_US`.
+:class:`mujoco.MjModel`) and measures per scene the build [ms], the median ``mj_step`` and
+``mj_forward`` [µs] from the ``home`` keyframe with its controls held, and the median arm check
+[µs] of :class:`ArmCollisionChecker` (a focused copy of the model,
+:func:`mhandling.sim.collision.focus_model`) against the full ``mj_kinematics`` +
+``mj_collision`` check, and whether both count the same contacts. Wall-clock medians on one
+core; targets :data:`TARGET_STEP_US` and :data:`TARGET_CHECK_US` (reported, not enforced).
+See docs/benchmarks.md and docs/conversion.md (focused collision models).
 """
 
 from __future__ import annotations
 
+import functools
 import gc
 import math
 import time
@@ -64,6 +21,7 @@ from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -73,6 +31,9 @@ from rich.table import Table
 
 from mhandling.errors import MhandlingError
 from mhandling.sim.collision import collision_geoms, focus_model, subtree_mask
+
+if TYPE_CHECKING:
+    from mhandling.io.scenario import Scenario
 
 TARGET_STEP_US = 500.0  #: target step cost of a factory with two arms and two mobiles [µs]
 TARGET_CHECK_US = 20.0  #: target cost of one arm collision check [µs]
@@ -400,6 +361,12 @@ def model_scene_builders(models_dir: Path | None = None) -> dict[str, Builder]:
     return builders
 
 
+def scenario_builders(scenarios: Mapping[str, Scenario]) -> dict[str, Builder]:
+    """A builder per scenario (building its scene with
+    :func:`~mhandling.sim.scene.builder.build_scene`), under the same name."""
+    return {name: functools.partial(_scene_model, s) for name, s in scenarios.items()}
+
+
 def main() -> int:
     """``python -m mhandling.bench.sim``: benchmark the model scenes."""
     bench_sim(model_scene_builders())
@@ -407,6 +374,12 @@ def main() -> int:
 
 
 # --------------------------------------------------------------------------- helpers
+
+
+def _scene_model(scenario: Scenario) -> mujoco.MjModel:
+    from mhandling.sim.scene.builder import build_scene
+
+    return build_scene(scenario).model
 
 
 def _xml_builder(path: Path) -> Builder:

@@ -1,0 +1,158 @@
+"""Benchmarks of whole runs (``mhandling bench motion``, ``mhandling bench dispatch``).
+
+:func:`bench_runs` times planning and execution of scenarios in both modes; :func:`bench_dispatch`
+compares the executed makespans of the two ways of starting commands. Both plan once with the
+kinematic check, execute with :mod:`mhandling.pipeline`, print a rich table and return its rows.
+See docs/benchmarks.md.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+from rich.console import Console
+from rich.table import Table
+
+from mhandling.pipeline import MODES, _execute, check_mode
+
+if TYPE_CHECKING:
+    from mhandling.io.scenario import Scenario
+
+
+def bench_runs(
+    scenarios: Mapping[str, Scenario],
+    modes: tuple[str, ...] = MODES,
+    *,
+    seed: int = 0,
+    console: Console | None = None,
+) -> list[dict[str, Any]]:
+    """Time whole runs: per scenario, plan once with the kinematic check, then execute the
+    plan in each mode; prints :func:`runs_table` and returns its rows.
+
+    Each row: ``scenario``, ``mode``, ``planning`` (wall time of the planning [s], shared by
+    the modes), ``wall`` (execution wall time [s], one core),
+    ``simulated`` (simulated time of the run, its control steps times
+    :data:`mhandling.pipeline.DT` [s]), ``ratio`` (simulated / wall), ``executed_makespan``
+    [s], ``delivered`` and ``objects`` (counts; objects the planner skipped are among the
+    objects) and ``collisions``. The issue's target: the kinematic run of
+    ``two_arms_two_mobiles`` at least 10 times faster than real time.
+    """
+    from mhandling.sim.grasp.cartesian import plan_with_kinematics
+    from mhandling.sim.render import ensure_gl
+
+    ensure_gl()
+    rows: list[dict[str, Any]] = []
+    for name, scenario in scenarios.items():
+        started = time.perf_counter()
+        planned = plan_with_kinematics(scenario)
+        planning = time.perf_counter() - started
+        for mode in modes:
+            check_mode(mode)
+            started = time.perf_counter()
+            report = _execute(
+                scenario, planned, mode, None, None, fps=None, width=None, height=None, seed=seed
+            )
+            wall = time.perf_counter() - started
+            simulated = report["steps"] * report["dt"]
+            rows.append(
+                {
+                    "scenario": name,
+                    "mode": mode,
+                    "planning": planning,
+                    "wall": wall,
+                    "simulated": simulated,
+                    "ratio": simulated / wall if wall > 0 else math.inf,
+                    "executed_makespan": report["executed_makespan"],
+                    "delivered": len(report["delivered"]),
+                    "objects": sum(len(report[k]) for k in ("delivered", "undelivered", "skipped")),
+                    "collisions": len(report["collisions"]),
+                }
+            )
+    (console or Console()).print(runs_table(rows))
+    return rows
+
+
+def runs_table(rows: list[dict[str, Any]]) -> Table:
+    """The rows of :func:`bench_runs` as a rich table (times in seconds)."""
+    table = Table(title="Whole runs, one core: planning, then execution (wall and simulated)")
+    table.add_column("scenario", no_wrap=True)
+    table.add_column("mode", no_wrap=True)
+    for col in ("plan [s]", "run [s]", "sim [s]", "sim/run", "done", "coll."):
+        table.add_column(col, justify="right", no_wrap=True)
+    for r in rows:
+        table.add_row(
+            r["scenario"],
+            r["mode"],
+            f"{r['planning']:.1f}",
+            f"{r['wall']:.1f}",
+            f"{r['simulated']:.1f}",
+            f"{r['ratio']:.1f}",
+            f"{r['delivered']}/{r['objects']}",
+            str(r["collisions"]),
+        )
+    return table
+
+
+def bench_dispatch(
+    scenarios: Mapping[str, Scenario],
+    *,
+    mode: str = "kinematic",
+    seed: int = 0,
+    console: Console | None = None,
+) -> list[dict[str, Any]]:
+    """Executed makespans of the two ways of starting commands: per scenario, plan once with
+    the kinematic check, execute the plan with ``dispatch="commands"`` (the paper's rule) and
+    with ``"dependencies"``; print :func:`dispatch_table` and return its rows (``scenario``,
+    ``planned`` [s], and per dispatch its ``executed`` makespan [s], ``delivered`` count and
+    ``collisions``)."""
+    from mhandling.sim.execution.executor import DISPATCH
+    from mhandling.sim.grasp.cartesian import plan_with_kinematics
+    from mhandling.sim.render import ensure_gl
+
+    check_mode(mode)
+    ensure_gl()
+    rows: list[dict[str, Any]] = []
+    for name, scenario in scenarios.items():
+        planned = plan_with_kinematics(scenario)
+        row: dict[str, Any] = {"scenario": name, "planned": planned[0].makespan}
+        for dispatch in DISPATCH:
+            report = _execute(
+                scenario, planned, mode, None, None, fps=None, width=None, height=None,
+                seed=seed, dispatch=dispatch,
+            )  # fmt: skip
+            row[dispatch] = {
+                "executed": report["executed_makespan"],
+                "delivered": len(report["delivered"]),
+                "objects": len(report["delivered"]) + len(report["undelivered"]),
+                "collisions": len(report["collisions"]),
+            }
+        rows.append(row)
+    (console or Console()).print(dispatch_table(rows, mode))
+    return rows
+
+
+def dispatch_table(rows: list[dict[str, Any]], mode: str) -> Table:
+    """The rows of :func:`bench_dispatch` in ``mode`` as a rich table (makespans in seconds;
+    the ratio is dependencies over commands)."""
+    from mhandling.sim.execution.executor import DISPATCH
+
+    table = Table(title=f"Executed makespan \\[s] by dispatch ({mode} mode)")
+    table.add_column("scenario", no_wrap=True)
+    table.add_column("planned", justify="right")
+    for dispatch in DISPATCH:
+        table.add_column(dispatch, justify="right")
+    table.add_column("ratio", justify="right")
+    for r in rows:
+        cells = [r["scenario"], f"{r['planned']:.1f}"]
+        for dispatch in DISPATCH:
+            d = r[dispatch]
+            extra = "" if d["delivered"] == d["objects"] else f" ({d['delivered']}/{d['objects']})"
+            extra += f" [red]{d['collisions']} coll.[/red]" if d["collisions"] else ""
+            cells.append(f"{d['executed']:.1f}{extra}")
+        a, b = (r[d]["executed"] for d in DISPATCH)
+        cells.append(f"{b / a:.2f}" if a > 0 else "-")
+        table.add_row(*cells)
+    return table
