@@ -1,16 +1,11 @@
-"""Planning benchmarks on generated line factories
-(:func:`mhandling.planning.generate.line_factory`).
+"""Planning benchmarks on generated line factories (``mhandling bench plan``, ``bench quality``).
 
-:func:`bench_plan` plans factories of growing size with each planner and reports, per run, the
-wall time of planning per object (mean, over the first and over the last tenth of the queue),
-the total time, the makespan, the skipped objects and whether :func:`validate_plan` accepts the
-plan (every plan is validated; :func:`invalid_rows` names those it rejects, and ``mhandling
-bench plan`` then exits 1). :func:`fit_growth` measures how the time of object ``k`` grows with
-``k``, the number of objects already planned: the cost of an object depends on the holds the
-ones before it left.
-Times are wall-clock on one core (the planner is single-threaded), in milliseconds per object
-and seconds in total, with the processor time of the whole plan beside the total (what the wall
-time would be on an idle machine); the makespan is the plan's, in seconds.
+:func:`bench_plan` plans factories of growing size with each planner: planning time per object
+[ms] (mean, first and last tenth of the queue), total wall and processor time [s], makespan [s],
+skipped objects, and whether :func:`validate_plan` accepts the plan (:func:`invalid_rows`);
+:func:`fit_growth` fits how an object's time grows with the objects planned before it.
+:func:`bench_quality` compares fifo, order search and CP-SAT makespans on small factories.
+See docs/benchmarks.md.
 """
 
 from __future__ import annotations
