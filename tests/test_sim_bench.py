@@ -95,3 +95,14 @@ def test_builder_failure_is_reported() -> None:
 
     with pytest.raises(bench.SimBenchError, match="'broken'"):
         bench.bench_scene("broken", broken, steps=10, settle=0, checks=0)
+
+
+def test_scenario_builders_build_each_scenarios_scene() -> None:
+    from mhandling.io.inputs import load_input
+
+    scenario = load_input("dual_arm_table").scenario
+    assert scenario is not None
+    builders = bench.scenario_builders({"table": scenario})
+    assert list(builders) == ["table"]
+    model = builders["table"]()
+    assert isinstance(model, mujoco.MjModel) and model.nbody > 1
