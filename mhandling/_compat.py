@@ -16,9 +16,10 @@ import warnings
 from collections.abc import Callable, Mapping
 from types import ModuleType
 
-#: old import path -> new import path (0.1 -> 0.2); removed in 0.3
+#: old import path -> new import path (0.1 -> 0.2); removed in 0.3. The old modules whose path
+#: is now a package (``mhandling.bench``, ``mhandling.cli``, ``mhandling.sim.scene``,
+#: ``mhandling.sim.motion``) keep their names through :func:`moved_names` in that package.
 MOVED: dict[str, str] = {
-    "mhandling.bench": "mhandling.bench.planning",
     "mhandling.bounds": "mhandling.planning.bounds",
     "mhandling.checks": "mhandling.io.checks",
     "mhandling.commands": "mhandling.plans.commands",
@@ -51,12 +52,10 @@ MOVED: dict[str, str] = {
     "mhandling.sim.execute": "mhandling.sim.execution.executor",
     "mhandling.sim.failures": "mhandling.sim.execution.failures",
     "mhandling.sim.ik": "mhandling.sim.kinematics.ik",
-    "mhandling.sim.motion": "mhandling.sim.motion.arm",
     "mhandling.sim.names": "mhandling.sim.scene.names",
     "mhandling.sim.physics": "mhandling.sim.worlds.physics",
     "mhandling.sim.reachability": "mhandling.sim.kinematics.reachability",
     "mhandling.sim.run": "mhandling.pipeline",
-    "mhandling.sim.scene": "mhandling.sim.scene.builder",
     "mhandling.sim.world": "mhandling.sim.worlds.kinematic",
     "mhandling.solve": "mhandling.planning.solve",
     "mhandling.timeline": "mhandling.planning.timeline",
@@ -79,7 +78,9 @@ def moved_names(package: str, names: Mapping[str, str]) -> Callable[[str], objec
             DeprecationWarning,
             stacklevel=2,
         )
-        return getattr(importlib.import_module(new), name)
+        value = getattr(importlib.import_module(new), name)
+        setattr(sys.modules[package], name, value)  # one warning per name
+        return value
 
     return __getattr__
 
