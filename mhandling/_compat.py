@@ -17,6 +17,7 @@ from types import ModuleType
 
 #: old import path -> new import path (0.1 -> 0.2); removed in 0.3
 MOVED: dict[str, str] = {
+    "mhandling.baselines.errors": "mhandling.errors",
     "mhandling.bench": "mhandling.bench.planning",
     "mhandling.bounds": "mhandling.planning.bounds",
     "mhandling.checks": "mhandling.io.checks",
@@ -27,7 +28,7 @@ MOVED: dict[str, str] = {
     "mhandling.domain": "mhandling.planning.domain",
     "mhandling.env_backend": "mhandling.envs.backends",
     "mhandling.env_bench": "mhandling.bench.env",
-    "mhandling.env_errors": "mhandling.envs.errors",
+    "mhandling.env_errors": "mhandling.errors",
     "mhandling.env_render": "mhandling.envs.render",
     "mhandling.expert": "mhandling.policies.expert",
     "mhandling.gantt": "mhandling.plans.gantt",

@@ -1,6 +1,10 @@
 """Exceptions of mhandling, all rooted at :class:`MhandlingError`, and the one formatting of
 their messages.
 
+Inputs (:class:`InputError` and its kinds), planning (:class:`PlanningError`), the
+environments (:class:`EnvConfigError`, :class:`EnumerationError`) and the RL baselines
+(:class:`BaselineConfigError`, :class:`RunError`).
+
 The command line turns every :class:`MhandlingError` into one line on standard error and exit
 status 2; library users catch the typed classes below. A message is always one line: every
 control character in it (a newline in a name, say) is escaped, and a value that a message
@@ -12,6 +16,8 @@ from __future__ import annotations
 import reprlib
 from collections.abc import Sequence
 from typing import Any
+
+import gymnasium as gym
 
 #: the longest excerpt of a value that a message quotes [characters]
 MAX_EXCERPT = 40
@@ -141,3 +147,34 @@ class InvalidPlanError(PlanningError):
             f"planner {planner} made an invalid plan of {scenario} (rule "
             f"{', '.join(self.rules)}): {shown}"
         )
+
+
+# ---------------------------------------------------------------- environments
+
+
+class EnvConfigError(MhandlingError, gym.error.Error, ValueError):
+    """An environment cannot be made with these arguments (raised at ``make``)."""
+
+
+class ModeUnavailableError(EnvConfigError):
+    """An execution mode that this installation cannot run yet."""
+
+
+class EnumerationError(MhandlingError):
+    """A factory does not fit the fixed enumeration of its environment."""
+
+
+# ---------------------------------------------------------------- RL baselines
+
+
+class BaselineConfigError(InputError):
+    """A baseline configuration (``baselines/<algo>.yml``) has an unknown key or a bad value."""
+
+
+class RunError(MhandlingError):
+    """A training run or saved policy cannot be used: unknown algorithm, missing folder or
+    model, nothing to resume."""
+
+
+class TrainingInterrupted(RunError):
+    """A training stopped by the user (Ctrl-C); its last checkpoint is kept."""

@@ -10,10 +10,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from mhandling.baselines.config import ALGOS, load_config
-from mhandling.baselines.errors import BaselineConfigError, RunError
-from mhandling.baselines.evaluate import EVAL_SEED, evaluate
-from mhandling.baselines.train import TrainingInterrupted, latest_checkpoint, train
+from mhandling.baselines.config import ALGOS, EVAL_SEED, load_config
+from mhandling.baselines.evaluate import evaluate
+from mhandling.baselines.train import latest_checkpoint, train
+from mhandling.errors import BaselineConfigError, RunError, TrainingInterrupted
 from tests.test_bad_input import run
 from tests.test_env import deadlock_domain
 

@@ -17,9 +17,9 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import mhandling
-from mhandling.envs.errors import EnvConfigError
 from mhandling.envs.handling import HandlingEnv, RandomFactoryEnv, no_episode_finished
 from mhandling.envs.registration import BUNDLED_ENVS, env_ids
+from mhandling.errors import EnvConfigError
 from mhandling.planning.domain import Domain
 from mhandling.plans.plan import ObjectPlan, Plan, Status, Step
 from mhandling.plans.validate import validate_plan

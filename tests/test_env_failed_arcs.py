@@ -16,9 +16,9 @@ from mhandling.baselines.compare import (
     read_table,
     write_tables,
 )
-from mhandling.baselines.errors import RunError
 from mhandling.baselines.evaluate import Evaluation, evaluate
 from mhandling.envs.handling import HandlingEnv
+from mhandling.errors import RunError
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import load_scenario
 from mhandling.plans.plan import Step

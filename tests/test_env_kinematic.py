@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import mhandling
-from mhandling.envs.errors import EnvConfigError, ModeUnavailableError
 from mhandling.envs.handling import HandlingEnv, RandomFactoryEnv
+from mhandling.errors import EnvConfigError, ModeUnavailableError
 from mhandling.sim.execution.executor import POS_TOLERANCE
 
 

@@ -13,8 +13,8 @@ import pytest
 import yaml
 from rich.console import Console
 
-from mhandling.envs.errors import EnvConfigError
 from mhandling.envs.handling import HandlingEnv
+from mhandling.errors import EnvConfigError
 from mhandling.io.inputs import load_input
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import Scenario, scenario_from_dict

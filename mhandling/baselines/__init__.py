@@ -11,6 +11,6 @@
 """
 
 from mhandling.baselines.config import ALGOS
-from mhandling.baselines.errors import BaselineConfigError, RunError
+from mhandling.errors import BaselineConfigError, RunError
 
 __all__ = ["ALGOS", "BaselineConfigError", "RunError"]

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from mhandling.baselines.errors import RunError
+from mhandling.errors import RunError
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,7 @@ class Demonstrations:
 
 def load_demonstrations(folder: str | Path) -> Demonstrations:
     """The decisions of the demonstration folder ``folder``."""
-    from mhandling.envs.errors import EnvConfigError
+    from mhandling.errors import EnvConfigError
     from mhandling.policies.rollout import load_episodes
 
     try:

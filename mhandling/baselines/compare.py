@@ -33,8 +33,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mhandling.baselines.config import ALGOS, check_algo, env_key
-from mhandling.baselines.errors import RunError
 from mhandling.baselines.evaluate import Evaluation, evaluate
+from mhandling.errors import RunError
 
 #: MaskablePPO's target: makespan at most this many times the expert's (bundled factories).
 TARGET_RATIO = 1.10
@@ -175,7 +175,7 @@ def compare(
 ) -> list[Row]:
     """Run the comparison (see the module docstring); return its rows."""
     from mhandling.baselines.train import train
-    from mhandling.envs.errors import ModeUnavailableError
+    from mhandling.errors import ModeUnavailableError
 
     for algo in algos:
         check_algo(algo)

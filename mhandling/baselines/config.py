@@ -19,7 +19,8 @@ without the ``mhandling/`` namespace, or a scenario name) to their settings; an 
   0 for none) and ``finetune`` (MaskablePPO hyperparameters of that stage).
 
 An unknown key, a value of the wrong type, a negative number or a budget below one raise
-:class:`BaselineConfigError` naming the file, the entry and the key.
+:class:`BaselineConfigError` naming the file, the entry and the key. :data:`EVAL_SEED` splits
+the seeds of training (below it) from those of evaluation.
 """
 
 from __future__ import annotations
@@ -32,8 +33,11 @@ from typing import Any, cast
 
 import yaml
 
-from mhandling.baselines.errors import BaselineConfigError, RunError
+from mhandling.errors import BaselineConfigError, RunError
 from mhandling.io.resources import data_dir
+
+#: First seed of the evaluation episodes; training seeds must stay below it.
+EVAL_SEED = 1_000_000
 
 #: Algorithms that ``mhandling train`` knows, in the order of the comparison.
 ALGOS = ("maskable_ppo", "ppo", "dqn", "bc")

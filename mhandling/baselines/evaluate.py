@@ -24,11 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from mhandling.baselines.errors import RunError
+from mhandling.baselines.config import EVAL_SEED
+from mhandling.errors import RunError
 from mhandling.io import jsonout
-
-#: First seed of the evaluation episodes; training seeds must stay below it.
-EVAL_SEED = 1_000_000
 
 
 @dataclass(frozen=True)

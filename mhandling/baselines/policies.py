@@ -24,7 +24,7 @@ import numpy as np
 import yaml
 
 from mhandling.baselines.config import ALGOS, algo_class
-from mhandling.baselines.errors import RunError
+from mhandling.errors import RunError
 
 #: Policies known by name.
 NAMED_POLICIES = ("expert", "random", "greedy")

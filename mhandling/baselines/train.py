@@ -19,7 +19,7 @@ A run lives in ``<out>/<algo>/<Env>_<n>/`` (rl-baselines3-zoo's layout, ``n`` co
 checkpoint up to the budget (for ``bc``: the remaining updates, then the fine-tuning). Training
 is seeded (``seed`` for the model; environment ``i`` of ``n_envs`` is first reset with
 ``seed + i``; demonstrations with ``seed + k``); seeds must stay below
-:data:`~mhandling.baselines.evaluate.EVAL_SEED`. Torch runs on one thread.
+:data:`~mhandling.baselines.config.EVAL_SEED`. Torch runs on one thread.
 """
 
 from __future__ import annotations
@@ -35,16 +35,18 @@ from typing import Any
 
 import yaml
 
-from mhandling.baselines.config import BaselineConfig, algo_class, check_algo, env_key, load_config
-from mhandling.baselines.errors import RunError
-from mhandling.baselines.evaluate import EVAL_SEED
+from mhandling.baselines.config import (
+    EVAL_SEED,
+    BaselineConfig,
+    algo_class,
+    check_algo,
+    env_key,
+    load_config,
+)
+from mhandling.errors import RunError, TrainingInterrupted
 
 CURVE_FIELDS = ("timesteps", "makespan", "success", "invalid", "decisions")
 _CKPT = re.compile(r"model_(\d+)_steps\.zip$")
-
-
-class TrainingInterrupted(RunError):
-    """A training stopped by the user (Ctrl-C); its last checkpoint is kept."""
 
 
 @dataclass(frozen=True)

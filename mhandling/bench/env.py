@@ -58,7 +58,7 @@ def _steps_per_second(env: Any, act: Any, seconds: float, seed: int) -> tuple[fl
 def bench_one(env_id: str, seconds: float = 1.0, seed: int = 0) -> EnvBench:
     import gymnasium as gym
 
-    from mhandling.envs.errors import ModeUnavailableError
+    from mhandling.errors import ModeUnavailableError
     from mhandling.policies.expert import ExpertPolicy
 
     env: Any = gym.make(env_id).unwrapped

@@ -27,7 +27,7 @@ import math
 from typing import TYPE_CHECKING, Any, Protocol
 
 from mhandling.envs.decision import Bound
-from mhandling.envs.errors import EnvConfigError, ModeUnavailableError
+from mhandling.errors import EnvConfigError, ModeUnavailableError
 
 if TYPE_CHECKING:
     from mhandling.envs.handling import HandlingEnv

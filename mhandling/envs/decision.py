@@ -31,14 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mhandling.errors import MhandlingError
+from mhandling.errors import EnumerationError
 from mhandling.planning.domain import Domain, State
 
 TOL = 1e-9  #: time tolerance [s] of the decision rules
-
-
-class EnumerationError(MhandlingError):
-    """A factory does not fit the fixed enumeration of its environment."""
 
 
 @dataclass(frozen=True)

@@ -70,8 +70,7 @@ from gymnasium.utils import EzPickle
 
 from mhandling.envs.backends import Backend, make_backend
 from mhandling.envs.decision import TOL, Bound, DecisionCore, Enumeration, Tables
-from mhandling.envs.errors import EnvConfigError
-from mhandling.errors import InputError
+from mhandling.errors import EnvConfigError, InputError
 from mhandling.planning.domain import Domain
 
 MODES = ("abstract", "kinematic", "physics")

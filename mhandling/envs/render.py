@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from mhandling.envs.errors import EnvConfigError
+from mhandling.errors import EnvConfigError
 
 if TYPE_CHECKING:
     from mhandling.envs.handling import HandlingEnv

@@ -29,7 +29,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from mhandling.envs.errors import EnvConfigError
+from mhandling.errors import EnvConfigError
 from mhandling.io import jsonout
 
 DEMO_FORMAT = "mhandling-demos/1"
