@@ -24,13 +24,14 @@ The environment (:class:`mhandling.envs.handling.HandlingEnv`) decides which arc
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Protocol
 
-from mhandling.envs.decision import Bound
+from mhandling.envs.decision import Bound, Tables
 from mhandling.errors import EnvConfigError, ModeUnavailableError
 
 if TYPE_CHECKING:
-    from mhandling.envs.handling import HandlingEnv
+    from mhandling.io.scenario import Scenario
 
 
 #: ``(object index, end [s], ok, why not)`` of an arc that ended
@@ -97,39 +98,53 @@ class KinematicBackend:
     """Arcs executed one by one in MuJoCo by :class:`mhandling.sim.execution.executor.Executor`.
 
     Args:
-        env: The environment (its scenario gives the scene, built once).
+        scenario: The environment's scenario (its scene is built once); ``None`` (a domain
+            file, a random factory) raises :class:`ModeUnavailableError`.
+        tables: The environment's numbering of objects, end-effectors and arcs.
+        failures: Failure rules (:mod:`mhandling.sim.execution.failures`) as strings.
+        source: What the environment was made of, for messages.
         dt: Control step of the executor [s].
     """
 
     mode = "kinematic"
     timed = False
 
-    def __init__(self, env: HandlingEnv, dt: float = 0.02) -> None:
+    def __init__(
+        self,
+        scenario: Scenario | None,
+        tables: Tables,
+        *,
+        failures: Sequence[str] = (),
+        source: str = "",
+        dt: float = 0.02,
+    ) -> None:
         from mhandling.sim.scene.builder import build_scene
 
-        if env.scenario is None:
+        if scenario is None:
             raise ModeUnavailableError(
-                f"mode {self.mode!r} needs a scenario with a scene; {env.source} has none"
+                f"mode {self.mode!r} needs a scenario with a scene; {source} has none"
             )
         from mhandling.sim.execution.failures import FailureSpecError, check_rules, parse_rule
         from mhandling.sim.grasp.cartesian import domain_of
 
-        self.env = env
+        self.tables = tables
         self.dt = dt
         try:
-            self.rules = tuple(parse_rule(text) for text in env.failures)
-            check_rules(self.rules, domain_of(env.scenario))
+            self.rules = tuple(parse_rule(text) for text in failures)
+            check_rules(self.rules, domain_of(scenario))
         except FailureSpecError as exc:
             raise EnvConfigError(f"failures: {exc}") from exc
-        self.scene = build_scene(env.scenario)
+        self.scene = build_scene(scenario)
         self.executor: Any = None
+        self._bound: Bound | None = None
         self._checker: Any = None
-        tb = env.tables
+        tb = tables
         self._ees = [{int(tb.act_src_ee[k]), int(tb.act_tgt_ee[k])} for k in range(tb.en.n_arcs)]
 
     def reset(self, bound: Bound, seed: int) -> None:
         from mhandling.sim.execution.executor import Executor
 
+        self._bound = bound
         self.executor = Executor(
             self.scene, dt=self.dt, seed=seed, replan=False, failures=self.rules, world=self.world()
         )
@@ -141,14 +156,15 @@ class KinematicBackend:
     def start(self, action: int, now: float) -> float:
         from mhandling.plans.plan import Step
 
-        tb = self.env.tables
+        tb = self.tables
+        assert self._bound is not None, "reset() first"
         i, source, target = tb.en.arcs[action]
-        duration = float(self.env.core.bound.duration[action])  # type: ignore[union-attr]
+        duration = float(self._bound.duration[action])
         self.executor.start_step(tb.en.objects[i], Step(source, target, now, now + duration))
         return math.inf
 
     def blocked(self) -> set[int]:
-        index = self.env.tables.ee_index
+        index = self.tables.ee_index
         return {index[ee] for ee in self.executor.busy() if ee in index}
 
     def action_blocked(self, action: int, busy: set[int]) -> bool:
@@ -156,7 +172,7 @@ class KinematicBackend:
 
     def advance(self, until: float) -> tuple[float, list[Ended]]:
         ex = self.executor
-        index = {name: i for i, name in enumerate(self.env.tables.en.objects)}
+        index = {name: i for i, name in enumerate(self.tables.en.objects)}
         # an end-effector busy outside the arcs (a releasing arm drawing back, a robot giving
         # way) frees at the end of its action: the clock stops there, for the masks change
         frees = [ex.busy_until(e) for e in ex.busy()]
@@ -186,12 +202,20 @@ class PhysicsBackend(KinematicBackend):
         return PhysicsWorld(self.scene)
 
 
-def make_backend(mode: str, env: HandlingEnv) -> Backend:
-    """The backend of ``mode``; raise :class:`ModeUnavailableError` for one not available."""
+def make_backend(
+    mode: str,
+    scenario: Scenario | None,
+    tables: Tables,
+    *,
+    failures: Sequence[str] = (),
+    source: str = "",
+) -> Backend:
+    """The backend of ``mode`` (arguments as for :class:`KinematicBackend`); raise
+    :class:`ModeUnavailableError` for one not available."""
     if mode == "abstract":
         return AbstractBackend()
     if mode == "kinematic":
-        return KinematicBackend(env)
+        return KinematicBackend(scenario, tables, failures=failures, source=source)
     if mode == "physics":
-        return PhysicsBackend(env)
+        return PhysicsBackend(scenario, tables, failures=failures, source=source)
     raise ModeUnavailableError(f"mode {mode!r} is not available")

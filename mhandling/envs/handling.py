@@ -70,6 +70,7 @@ from gymnasium.utils import EzPickle
 
 from mhandling.envs.backends import Backend, make_backend
 from mhandling.envs.decision import TOL, Bound, DecisionCore, Enumeration, Tables
+from mhandling.envs.render import make_renderer
 from mhandling.errors import EnvConfigError, InputError
 from mhandling.planning.domain import Domain
 
@@ -140,6 +141,8 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 4}  # noqa: RUF012 (Env API)
+    #: the factory of every episode (a scenario's); None when each reset draws one
+    _fixed: Bound | None
 
     def __init__(self, scenario: str = "two_arms_two_mobiles", **options: Any) -> None:
         EzPickle.__init__(self, scenario, **options)
@@ -226,6 +229,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             raise EnvConfigError("failures are injected into motions: use mode 'kinematic'")
         self.failures = tuple(failures)
         self.enumeration = enumeration
+        self._fixed = None
         self.tables = Tables(enumeration)
         self.core = DecisionCore(self.tables)
         tb = self.tables
@@ -245,17 +249,20 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self._failed_arcs: dict[int, str] = {}
         self._n_delivered = 0
         self._renderer: Any = None
-        self.backend: Backend = make_backend(mode, self)
+        self.backend: Backend = make_backend(
+            mode, self.scenario, self.tables, failures=self.failures, source=self.source
+        )
 
     def _draw(self) -> Bound:
         """The factory of the next episode (a fixed one here)."""
+        assert self._fixed is not None
         return self._fixed
 
     @property
     def domain(self) -> Domain:
         """The factory and queue of the current episode (before the first reset: the fixed
         factory of a scenario; a random factory has none yet)."""
-        bound = self.core.bound or getattr(self, "_fixed", None)
+        bound = self.core.bound or self._fixed
         if bound is None:
             raise gym.error.ResetNeeded("call reset() first: the factory is drawn at reset")
         return bound.domain
@@ -397,10 +404,8 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             gym.logger.warn("render() called without a render_mode; pass render_mode at make")
             return None
         if self._renderer is None:
-            from mhandling.envs.render import make_renderer
-
-            self._renderer = make_renderer(self)
-        return self._renderer.render(self.render_mode)
+            self._renderer = make_renderer(self.scenario, self.tables, self.core)
+        return self._renderer.render(self.render_mode, self.width, self.height)
 
     def close(self) -> None:
         if self._renderer is not None:

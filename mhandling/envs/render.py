@@ -21,10 +21,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from mhandling.envs.decision import DecisionCore, Tables
 from mhandling.errors import EnvConfigError
 
 if TYPE_CHECKING:
-    from mhandling.envs.handling import HandlingEnv
+    from mhandling.io.scenario import Scenario
 
 #: Colours of objects (RGB), cycled.
 PALETTE = np.array(
@@ -44,9 +45,8 @@ PALETTE = np.array(
 SPREAD = 0.08  #: [m] between objects drawn in one workspace
 
 
-def _progress(env: HandlingEnv, i: int) -> float:
+def _progress(core: DecisionCore, i: int) -> float:
     """Fraction of object ``i``'s running arc done (0 when it is not moving)."""
-    core = env.core
     k = core.running[i]
     if k < 0:
         return 0.0
@@ -56,16 +56,22 @@ def _progress(env: HandlingEnv, i: int) -> float:
 
 
 class SchematicRenderer:
-    """Workspaces as columns, end-effectors as rows, objects as squares."""
+    """Workspaces as columns, end-effectors as rows, objects as squares.
 
-    def __init__(self, env: HandlingEnv) -> None:
-        self.env = env
+    Args:
+        tables: The environment's numbering.
+        core: The environment's decision core, read at every frame.
+    """
 
-    def frame(self) -> np.ndarray:
-        env = self.env
-        tb = env.tables
-        core = env.core
-        h, w = env.height, env.width
+    def __init__(self, tables: Tables, core: DecisionCore) -> None:
+        self.tables = tables
+        self.core = core
+
+    def frame(self, width: int, height: int) -> np.ndarray:
+        """A ``height`` x ``width`` RGB picture of the current state [pixels]."""
+        tb = self.tables
+        core = self.core
+        h, w = height, width
         img = np.full((h, w, 3), 255, dtype=np.uint8)
         cw, ch = w / tb.n_ws, h / tb.n_ee
         for c in range(tb.n_ws + 1):
@@ -79,7 +85,7 @@ class SchematicRenderer:
             e, col = float(tb.state_ee[g]), float(tb.state_ws[g])
             k = core.running[i]
             if k >= 0:
-                f = _progress(env, i)
+                f = _progress(core, i)
                 e += f * (tb.act_tgt_ee[k] - tb.act_src_ee[k])
                 col += f * (tb.state_ws[tb.act_tgt[k]] - tb.state_ws[tb.act_src[k]])
             cell = (round(e), round(col))
@@ -92,19 +98,26 @@ class SchematicRenderer:
             ]
         return img
 
-    def render(self, mode: str) -> np.ndarray | None:
+    def render(self, mode: str, width: int, height: int) -> np.ndarray | None:
+        """The frame of ``mode`` (``rgb_array`` only), ``width`` x ``height`` [pixels]."""
         if mode == "human":
             raise EnvConfigError("render_mode 'human' needs a scene; this environment has none")
-        return self.frame()
+        return self.frame(width, height)
 
     def close(self) -> None:
         pass
 
 
 class SceneRenderer:
-    """The MuJoCo scene of the scenario with objects at their current workspaces."""
+    """The MuJoCo scene of the scenario with objects at their current workspaces.
 
-    def __init__(self, env: HandlingEnv) -> None:
+    Args:
+        scenario: The environment's scenario (its scene is built here).
+        tables: The environment's numbering.
+        core: The environment's decision core, read at every frame.
+    """
+
+    def __init__(self, scenario: Scenario, tables: Tables, core: DecisionCore) -> None:
         from mhandling.sim.render import ensure_gl
 
         ensure_gl()
@@ -113,13 +126,13 @@ class SceneRenderer:
         from mhandling.sim.scene import names
         from mhandling.sim.scene.builder import build_scene
 
-        assert env.scenario is not None
-        self.env = env
+        self.tables = tables
+        self.core = core
         self.mujoco = mujoco
-        self.scene = build_scene(env.scenario, check=False)
+        self.scene = build_scene(scenario, check=False)
         self.model = self.scene.model
         self.data = self.scene.data_at_home()
-        tb = env.tables
+        tb = tables
         self.ws_pos = np.array(
             [self.data.site(names.workspace_site(ws)).xpos.copy() for ws in tb.en.workspaces]
         )
@@ -129,9 +142,8 @@ class SceneRenderer:
         self.viewer: Any = None
 
     def _place(self) -> None:
-        env = self.env
-        tb = env.tables
-        core = env.core
+        tb = self.tables
+        core = self.core
         per_ws: dict[int, int] = {}
         for i in range(tb.n_obj):
             g = core.state[i]
@@ -140,7 +152,7 @@ class SceneRenderer:
             k = core.running[i]
             if k >= 0:
                 target = self.ws_pos[tb.state_ws[tb.act_tgt[k]]]
-                pos += _progress(env, i) * (target - pos)
+                pos += _progress(core, i) * (target - pos)
             n = per_ws.get(ws, 0)
             per_ws[ws] = n + 1
             pos[0] += SPREAD * n
@@ -149,12 +161,14 @@ class SceneRenderer:
         self.data.eq_active[:] = 0
         self.mujoco.mj_forward(self.model, self.data)
 
-    def render(self, mode: str) -> np.ndarray | None:
+    def render(self, mode: str, width: int, height: int) -> np.ndarray | None:
+        """The frame of ``rgb_array`` (``width`` x ``height`` [pixels]), or None after
+        showing the state in the viewer (``human``)."""
         self._place()
         if mode == "rgb_array":
             from mhandling.sim.render import render_frame
 
-            return render_frame(self.model, self.data, width=self.env.width, height=self.env.height)
+            return render_frame(self.model, self.data, width=width, height=height)
         if self.viewer is None:
             import mujoco.viewer
 
@@ -168,8 +182,10 @@ class SceneRenderer:
             self.viewer = None
 
 
-def make_renderer(env: HandlingEnv) -> SceneRenderer | SchematicRenderer:
+def make_renderer(
+    scenario: Scenario | None, tables: Tables, core: DecisionCore
+) -> SceneRenderer | SchematicRenderer:
     """A scene renderer when the environment has a scenario, a schematic one otherwise."""
-    if env.scenario is None:
-        return SchematicRenderer(env)
-    return SceneRenderer(env)
+    if scenario is None:
+        return SchematicRenderer(tables, core)
+    return SceneRenderer(scenario, tables, core)
