@@ -79,9 +79,10 @@ def policy_fn(name: str, env: gym.Env[Any, Any], seed: int) -> Callable[[np.ndar
         expert = ExpertPolicy(env)
         return lambda obs: expert.action()
     if name == "random":
-        rng = np.random.default_rng(seed)
-        base: Any = env.unwrapped
-        return lambda obs: int(rng.choice(np.flatnonzero(base.action_masks())))
+        from mhandling.policies.random import RandomPolicy
+
+        uniform = RandomPolicy(env, seed)
+        return lambda obs: uniform.action()
     raise EnvConfigError(f"unknown policy {name!r}; choose one of {', '.join(POLICIES)}")
 
 
