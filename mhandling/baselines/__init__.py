@@ -1,13 +1,12 @@
 """RL baselines measured against the planner as expert (``mhandling train``, ``evaluate``,
-``compare``).
+``compare``): stable-baselines3 only; the policies by name are in :mod:`mhandling.policies`.
 
-* :mod:`~mhandling.baselines.config`: zoo-style YAML configs, one per algorithm (``baselines/``);
-* :mod:`~mhandling.baselines.policies`: the expert, random and greedy policies by name, and
-  saved models;
-* :mod:`~mhandling.baselines.bc`: behaviour cloning of the expert into a MaskablePPO policy;
-* :mod:`~mhandling.baselines.train`: training runs with checkpoints, curves and resumption;
-* :mod:`~mhandling.baselines.evaluate`: figures of a policy over fixed evaluation seeds;
-* :mod:`~mhandling.baselines.compare`: the comparison table and plot.
+:mod:`~mhandling.baselines.config` (zoo-style YAML configs), :mod:`~mhandling.baselines.train`
+(runs, checkpoints, curves), :mod:`~mhandling.baselines.bc` (behaviour cloning),
+:mod:`~mhandling.baselines.evaluate` (figures over fixed seeds),
+:mod:`~mhandling.baselines.compare` (the table and plot) and
+:mod:`~mhandling.baselines.policies` (policies by name or folder, saved models).
+See docs/baselines.md.
 """
 
 from mhandling.baselines.config import ALGOS

@@ -1,13 +1,9 @@
-"""Behaviour cloning from the expert's demonstrations, into a MaskablePPO policy.
+"""Behaviour cloning from the expert's demonstrations (``mhandling-demos/1`` folders,
+:mod:`mhandling.policies.rollout`) into the policy of a MaskablePPO model.
 
-The demonstrations are ``mhandling-demos/1`` folders (:mod:`mhandling.policies.rollout`, written by
-``mhandling rollout``): observations, actions and the action masks seen before each action.
-The network trained is the policy of an sb3-contrib ``MaskablePPO`` model: its action logits
-are masked as in MaskablePPO (disallowed actions get probability zero) and the loss is the
-cross-entropy of the expert's action under that masked distribution, minimized with the
-policy's own Adam optimizer over random minibatches. The value head is left as it is. So the
-clone saves, loads and predicts like any MaskablePPO model (``MaskablePPO.load``), and
-MaskablePPO can fine-tune it directly (``finetune_timesteps`` in ``baselines/bc.yml``).
+The loss is the cross-entropy of the expert's action under the masked action distribution;
+the clone saves, loads and predicts as a MaskablePPO model, which can fine-tune it. See
+docs/baselines.md#the-policies.
 """
 
 from __future__ import annotations

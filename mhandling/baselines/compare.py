@@ -1,25 +1,10 @@
 """``mhandling compare``: every baseline and the expert on the same evaluation seeds.
 
-For each environment: the expert, ``greedy`` and ``random`` are evaluated by name; every
-learned baseline (``maskable_ppo``, ``ppo``, ``dqn``, ``bc``) is trained with its config's
-budget (:func:`mhandling.baselines.train.train`, seed ``seed``) and its final model evaluated;
-all of them over the same ``episodes`` evaluation seeds (:mod:`mhandling.baselines.evaluate`).
-``kinematic`` environments also get the trained MaskablePPO policy and the expert evaluated in
-``kinematic`` mode (one extra row each), when that mode is available.
-
-Outputs in ``out``: ``comparison.md`` and ``comparison.csv`` (one row per environment, policy
-and mode: makespan mean and standard deviation [s] over successful episodes, ratio to the
-expert's mean, success rate, invalid-action rate, decisions per second, training budget and
-time, and whether a target is met: MaskablePPO within 10% of the expert on the bundled
-factories; on ``RandomFactory-v0`` the generalization is reported without a target),
-``comparison.png`` (makespan by policy, and the learning curves: makespan of the finished
-training episodes, a moving mean over up to 50, against the expert's makespan as a line), and
-``evaluations/<Env>/<policy>.json``. With ``save_policies`` the MaskablePPO and behaviour
-cloning models are copied to ``<save_policies>/<algo>_<Env>/`` (model, config, curves).
-
-A baseline that finishes no episode is a row like any other ("no success"); the expert that
-finishes none, on an environment in any mode, means that the factory or its simulation is
-broken: :func:`expert_failure` says so, and ``mhandling compare`` then exits with status 1.
+:func:`compare` evaluates the expert, ``greedy`` and ``random`` by name and trains and
+evaluates every learned baseline (optionally the MaskablePPO policy and the expert in
+``kinematic`` mode too), then writes ``comparison.md``, ``comparison.csv``,
+``comparison.png`` and ``evaluations/<Env>/<policy>.json``. An expert that finishes no episode
+means a broken factory or simulator (:func:`expert_failure`). See docs/baselines.md.
 """
 
 from __future__ import annotations
@@ -173,7 +158,7 @@ def compare(
     log: Callable[[str], None] = print,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> list[Row]:
-    """Run the comparison (see the module docstring); return its rows."""
+    """Run the comparison (outputs: docs/baselines.md#commands); return its rows."""
     from mhandling.baselines.train import train
     from mhandling.errors import ModeUnavailableError
 

@@ -1,26 +1,10 @@
-"""Baseline configurations in the style of rl-baselines3-zoo: one YAML per algorithm.
+"""Baseline configurations in the style of rl-baselines3-zoo: one YAML per algorithm
+(``baselines/<algo>.yml``), entries per environment with a ``default``; the algorithms
+(:data:`ALGOS`) and their classes; :data:`EVAL_SEED`, below which training seeds stay.
 
-``baselines/<algo>.yml`` (shipped with the package) maps environment names (``TwoArmsOneMobile-v0``,
-without the ``mhandling/`` namespace, or a scenario name) to their settings; an entry named
-``default`` is used for environments without one of their own, and YAML anchors (``<<:
-*default``) share settings. Keys of an entry:
-
-* ``n_timesteps``: training budget: environment steps for ``maskable_ppo``, ``ppo`` and
-  ``dqn``; supervised minibatch updates for ``bc``;
-* ``n_envs``: parallel environments (vectorized in one process);
-* ``policy``: the stable-baselines3 policy name (``MlpPolicy``);
-* ``policy_kwargs``: passed to the policy (``net_arch``, ...);
-* ``env_kwargs``: passed to the environment (``invalid_penalty``, ...);
-* ``checkpoint_freq``: steps (updates for ``bc``) between checkpoints;
-* every other key is a hyperparameter of the algorithm's constructor (``learning_rate``,
-  ``n_steps``, ``batch_size``, ...); for ``bc``: ``demo_episodes`` (expert episodes recorded as
-  demonstrations), ``demos`` (an existing ``mhandling-demos/1`` folder instead),
-  ``batch_size``, ``learning_rate``, ``finetune_timesteps`` (MaskablePPO steps after cloning,
-  0 for none) and ``finetune`` (MaskablePPO hyperparameters of that stage).
-
-An unknown key, a value of the wrong type, a negative number or a budget below one raise
-:class:`BaselineConfigError` naming the file, the entry and the key. :data:`EVAL_SEED` splits
-the seeds of training (below it) from those of evaluation.
+:func:`load_config` resolves an environment's entry into a :class:`BaselineConfig`; an unknown
+key or a bad value raises :class:`~mhandling.errors.BaselineConfigError` naming the file, the
+entry and the key. Keys: docs/baselines.md#configs.
 """
 
 from __future__ import annotations

@@ -1,18 +1,10 @@
-"""Evaluation of a policy over a fixed set of episodes.
+"""Evaluation of a policy over a fixed set of episodes: :func:`evaluate` and its figures
+(:class:`Evaluation`).
 
-Episode ``k`` of an evaluation is reset with seed ``EVAL_SEED + seed + k``: evaluation seeds
-start at one million, training seeds (``mhandling train --seed``, and the demonstrations of
-behaviour cloning) stay below it, so no evaluation episode is one that training was reset
-with. On the bundled factories every episode is the same factory; on ``RandomFactory-v0`` the
-seed draws the factory.
-
-Figures (:class:`Evaluation`): the makespan [s] of the episodes that delivered every object
-(mean and population standard deviation; ``None`` when none did), the success rate (episodes
-terminated with every object delivered), the invalid-action rate (refused actions over all
-decisions) and decisions per second (policy and environment together, wall time on one core);
-per episode how it ended (``info["end"]`` and ``info.get("failure")``,
-:mod:`mhandling.envs.handling`),
-from which :attr:`Evaluation.failure` says why no episode finished.
+Episode ``k`` is reset with seed ``EVAL_SEED + seed + k``
+(:data:`~mhandling.baselines.config.EVAL_SEED`). Figures: makespan [s] of the successful
+episodes (mean, population standard deviation, range), success rate, invalid-action rate,
+decisions per second, and per episode how it ended. See docs/baselines.md#evaluation.
 """
 
 from __future__ import annotations

@@ -1,25 +1,10 @@
 """Training runs of the RL baselines: ``mhandling train ALGO ENV``.
 
-A run lives in ``<out>/<algo>/<Env>_<n>/`` (rl-baselines3-zoo's layout, ``n`` counting up from
-1) and holds:
-
-* ``config.yml``: the resolved configuration (:class:`~mhandling.baselines.config.BaselineConfig`)
-  with the seed and budget actually used;
-* ``model.zip``: the trained model, once the budget is spent;
-* ``checkpoints/model_<steps>_steps.zip``: every ``checkpoint_freq`` steps, and at the step
-  where a training was interrupted (Ctrl-C); DQN also keeps its replay buffer there;
-* ``curve.csv``: one row per finished training episode: ``timesteps``, ``makespan`` [s]
-  (empty when the episode did not deliver every object), ``success``, ``invalid`` (refused
-  actions) and ``decisions``; for ``bc`` a ``bc_curve.csv`` of ``update, loss, accuracy``;
-* ``tb/``: TensorBoard logs, when the ``tensorboard`` package is installed (it is optional:
-  ``pip install tensorboard``);
-* ``demos/`` (``bc`` only): the expert's demonstrations it cloned.
-
-``resume=True`` continues the newest run of that algorithm and environment from its newest
-checkpoint up to the budget (for ``bc``: the remaining updates, then the fine-tuning). Training
-is seeded (``seed`` for the model; environment ``i`` of ``n_envs`` is first reset with
-``seed + i``; demonstrations with ``seed + k``); seeds must stay below
-:data:`~mhandling.baselines.config.EVAL_SEED`. Torch runs on one thread.
+:func:`train` makes (or with ``resume`` continues) a run in ``<out>/<algo>/<Env>_<n>/``:
+``config.yml``, ``model.zip``, ``checkpoints/``, ``curve.csv``, ``tb/`` and for ``bc``
+``demos/``. Training is seeded, with seeds below
+:data:`~mhandling.baselines.config.EVAL_SEED`; Torch runs on one thread. Layout and seeds:
+docs/baselines.md#runs.
 """
 
 from __future__ import annotations

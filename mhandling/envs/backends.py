@@ -1,24 +1,14 @@
-"""Execution backends of the handling environments: who says how long a started arc takes.
+"""Execution backends of the handling environments: who says when a started arc ends.
 
-The environment (:class:`mhandling.envs.handling.HandlingEnv`) decides which arcs start; a
-:class:`Backend` runs them.
+* :class:`AbstractBackend` (mode ``abstract``, *timed*): each arc lasts its domain duration;
+  no MuJoCo.
+* :class:`KinematicBackend` (``kinematic``): each arc is one step of
+  :class:`mhandling.sim.execution.executor.Executor`; its end is known when the simulation
+  reaches it, a failed motion ends it at once; failure rules are seeded per episode.
+* :class:`PhysicsBackend` (``physics``): the same in MuJoCo's dynamics.
 
-* :class:`AbstractBackend` (mode ``abstract``, *timed*): each arc lasts its duration from the
-  domain, known when it starts; no MuJoCo.
-* :class:`KinematicBackend` (mode ``kinematic``, not timed): each started arc is one step of
-  :class:`mhandling.sim.execution.executor.Executor` (its approach moves, then its transfer or
-  loaded
-  move, motions planned with OMPL and run in MuJoCo's kinematic simulation); its end is the
-  executed one, known when the simulation reaches it (:meth:`KinematicBackend.advance`). A
-  step whose motion fails ends at once with the object where it was (``ok`` false). The
-  executor's busy end-effectors (a releasing arm drawing back, a mobile robot giving way)
-  are blocked for new arcs. When nothing runs, the clock jumps to the next event.
-* Failure rules (``failures``, :mod:`mhandling.sim.execution.failures`) are handed to the executor,
-  seeded per episode; one that can never fire in the factory (an unknown end-effector, object
-  or arc) is refused at ``make``.
-* :class:`PhysicsBackend` (mode ``physics``): the same, with the executor's world a
-  :class:`mhandling.sim.worlds.physics.PhysicsWorld` (actuators tracking the trajectories through
-  ``mj_step``, weld grasps, objects resting under gravity).
+A backend is given what it needs (scenario, tables, failure rules), not the environment.
+See docs/environments.md#modes.
 """
 
 from __future__ import annotations

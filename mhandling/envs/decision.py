@@ -1,26 +1,11 @@
-"""The decision process of the handling environments, as precomputed numpy tables.
+"""The decision process of the handling environments as precomputed numpy tables (no Gymnasium,
+no MuJoCo).
 
-No Gymnasium and no MuJoCo here: :class:`Enumeration` fixes the numbering of objects, states,
-end-effectors, workspaces and actions once per environment; :class:`Bound` holds the numbers of
-one concrete factory (durations, capacities, travel times, releases) in that numbering; and
-:class:`DecisionCore` is the state machine that :class:`mhandling.envs.handling.HandlingEnv` steps.
-
-Rules (those of :mod:`mhandling.plans.validate`, so that every valid plan is a valid action
-sequence):
-
-* An action starts one arc of one object's graph now: the object is released, not moving, not
-  delivered, in the arc's source state; for a grasp transition the taking end-effector holds
-  fewer objects than its capacity (V2: both end-effectors are occupied while it runs) and, for
-  a movable end-effector of capacity one, has had its empty-travel time from where it last
-  released an object (from its home before its first one) to the arc's workspace (V3).
-* *Wait* advances the clock to the next event: the end of a running arc, a release, or the
-  instant a free movable end-effector can have reached a workspace. It is allowed when such an
-  event exists; when no action at all is possible the episode is stuck and ends (truncated).
-* Ends of arcs at one instant are applied before any decision at that instant (occupations are
-  half-open). An object in its goal state is delivered and stays there (its goal holder holds
-  it forever, V2).
-
-Times are in seconds; comparisons use a tolerance of 1 ns.
+:class:`Enumeration` fixes the numbering of objects, states, end-effectors, workspaces and
+actions once per environment; :class:`Bound` holds one concrete factory in that numbering
+(durations, capacities, travel times, releases); :class:`DecisionCore` is the state machine
+of one episode. Its rules are the validator's (:mod:`mhandling.plans.validate`), so every
+valid plan is a valid action sequence: docs/environments.md#the-decision-process. Times [s].
 """
 
 from __future__ import annotations
@@ -203,7 +188,7 @@ class Executed:
 
 
 class DecisionCore:
-    """The state of one episode and its transitions (see the module docstring).
+    """The state of one episode and its transitions (rules: docs/environments.md).
 
     Arrays: ``state`` (global state index per object; while moving, the source state),
     ``moving``, ``end`` (end time [s] of the running arc), ``delivered``, ``count`` (objects

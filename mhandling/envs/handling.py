@@ -1,58 +1,12 @@
-"""Gymnasium environments of the factories: which object moves where, by which end-effector.
+"""The handling environments: :class:`HandlingEnv` (a factory of any scenario: a bundled name, a
+scenario YAML, a compiled database or a domain JSON file) and :class:`RandomFactoryEnv` (a new
+generated line factory and queue at every reset), and the summaries of how episodes ended
+(:data:`ENDS`, :func:`no_episode_finished`).
 
-:class:`HandlingEnv` makes an environment of any scenario (a bundled name such as
-``two_arms_two_mobiles``, a scenario YAML, a compiled database or a domain JSON file);
-:class:`RandomFactoryEnv` draws a new line factory
-(:func:`mhandling.planning.generate.line_factory`)
-and queue from its seed at every reset. ``import mhandling`` registers them
-(:mod:`mhandling.envs.registration`).
-
-Decision process (rules in :mod:`mhandling.envs.decision`, those of the planner's validator):
-
-**Actions**: ``Discrete(n_arcs + 1)``. Action ``k < n_arcs`` starts the arc
-``enumeration.arcs[k]`` (object index, source state, target state) now; the last action,
-``wait_action``, advances the clock to the next event (the end of a running arc, a release, a
-free mobile end-effector's arrival). :meth:`HandlingEnv.action_masks` gives the allowed ones
-(sb3-contrib's MaskablePPO reads it); a refused action costs ``invalid_penalty`` and changes
-nothing. An action outside the space raises :class:`gymnasium.error.InvalidAction`.
-
-**Observation**: ``Box(0, 1, (n,), float32)``: the one-hot current state of every object (while
-an arc runs, its source state), then per object whether it is moving, its running arc's
-remaining time, whether it is delivered and the time until its release; per end-effector the
-fraction of its capacity occupied; the time. Times are divided by ``time_limit`` and clipped.
-
-**Reward**: minus the simulated seconds a decision lets pass, plus ``delivery_bonus`` per object
-reaching its goal; the return of a finished episode is ``bonus * n_objects - makespan``.
-
-**Episode end**: terminated when every object is in its goal state; truncated when the clock
-reaches ``time_limit`` [s], after ``max_steps`` decisions, or when nothing can happen any more
-(``info["stuck"]``). ``info`` always has ``time`` [s], ``delivered`` and ``invalid``; at the
-end also ``makespan`` [s] (terminated episodes only), ``timeline`` (per end-effector the
-``(object, start, end)`` of its holds, as in rule V2), ``stuck`` and ``end``, why the episode
-ended: ``delivered``, ``stuck``, ``time_limit`` or ``step_limit`` (:data:`ENDS`; the time limit
-counts first when both are reached). An unfinished episode of the simulated modes that ends
-while arcs are masked because their motion failed also has ``failure``: the latest of those
-failures, ``"<object>: <source> -> <target>: <action> at <t> s: <motion error>"``, followed by
-``" (and N other failed arcs)"`` when there are more. A ``step`` after the end (or before the
-first ``reset``) raises :class:`gymnasium.error.ResetNeeded`.
-
-**Modes** (:mod:`mhandling.envs.backends`): ``abstract`` (durations of the arcs, no MuJoCo);
-``kinematic`` (each started arc is one step of the MuJoCo executor; its end is the executed
-one, a failed motion leaves the object where it was and is named in ``info["failed"]`` of
-that step; an arc that failed is masked, and refused, until another arc ends, for the scene is
-the same until then and a deterministic policy would try it again; when nothing else can
-happen, the episode then runs to its step limit on refused actions, with ``info["failure"]`` at
-the end);
-``physics`` (the same in MuJoCo's dynamics: :class:`~mhandling.sim.worlds.physics.PhysicsWorld`).
-
-**Rendering**: ``rgb_array`` draws the MuJoCo scene of the scenario offscreen with every object
-at the centre of its current workspace (between two while it is carried); environments without
-a scene (random factories, domain files) draw a schematic picture instead (workspaces as
-columns, end-effectors as rows). ``human`` opens MuJoCo's passive viewer and needs a display.
-
-Version history: v0, the first (``info["end"]`` and ``info["failure"]`` were added to it
-later, and ``ResetNeeded`` for a step after the end, which ran the clock past it before;
-nothing else changed).
+An environment checks its arguments, builds its spaces and steps the decision core
+(:mod:`mhandling.envs.decision`) with a backend (:mod:`mhandling.envs.backends`); it renders
+through :mod:`mhandling.envs.render`. Actions, observation, reward, episode end, ``info``,
+modes and version history: docs/environments.md.
 """
 
 from __future__ import annotations
@@ -120,7 +74,7 @@ def _check_options(options: dict[str, Any]) -> None:
 
 
 class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
-    """A factory as a Gymnasium environment (see the module docstring for its sections).
+    """A factory as a Gymnasium environment (its decision process: docs/environments.md).
 
     Args:
         scenario: Bundled scenario name or path of a scenario YAML, database or domain JSON.

@@ -1,15 +1,10 @@
-"""Generated line factories (:func:`mhandling.planning.generate.line_factory`) in one fixed
-numbering.
+"""The superset domain of generated line factories (:func:`line_universe`), which keeps the
+spaces of ``RandomFactory-v0`` fixed while every reset draws a new factory.
 
-``RandomFactory-v0`` draws a new factory and queue at every reset, but its action and
-observation spaces must not change. :func:`line_universe` builds a *superset* domain of every
-line factory with the given numbers of arms, mobile robots, objects and grasps: every
-end-effector the generator can make (both tables, the arms, the mobile robots reaching any
-workspace of the line, a bench on every inner workspace), every displacement between
-neighbouring workspaces of a movable end-effector and every grasp transition between two
-end-effectors that may share a workspace. Its arcs carry no meaningful duration (0 s): each
-drawn factory is bound to it (:meth:`mhandling.envs.decision.Tables.bind`), and the actions of arcs
-that the drawn factory lacks are never allowed.
+It has every end-effector, displacement and grasp transition that
+:func:`mhandling.planning.generate.line_factory` can make for the given counts, with 0 s
+durations; each drawn factory is bound to it (:meth:`mhandling.envs.decision.Tables.bind`)
+and the actions of the arcs it lacks are never allowed.
 """
 
 from __future__ import annotations

@@ -1,18 +1,9 @@
 """Pictures of a handling environment's state (``render_mode`` ``rgb_array`` and ``human``).
 
-* :class:`SceneRenderer`: the scenario's MuJoCo scene
-(:func:`mhandling.sim.scene.builder.build_scene`)
-  at its home configuration, with every object moved to the centre of the workspace box of its
-  current state (objects in one workspace side by side along x, 8 cm apart; an object being
-  carried is drawn on the straight line between its two workspaces, at the fraction of the arc
-  done). Robots are not animated in ``abstract`` mode. Frames come from
-  :func:`mhandling.sim.render.render_frame` (offscreen, ``MUJOCO_GL=egl``); ``human`` shows
-  the same state in MuJoCo's passive viewer.
-* :class:`SchematicRenderer`: for environments without a scene (random factories, domain
-  files), a plain picture: one column per workspace, one row per end-effector, each object a
-  coloured square in the cell of its holder and workspace.
-
-MuJoCo is imported only when a scene is rendered.
+:class:`SceneRenderer` draws the scenario's MuJoCo scene with every object at its current
+workspace; :class:`SchematicRenderer` draws a grid (workspaces as columns, end-effectors as
+rows) for environments without a scene. Both read the tables and decision core they are
+given. MuJoCo is imported only when a scene is rendered. See docs/environments.md#rendering.
 """
 
 from __future__ import annotations

@@ -1,22 +1,11 @@
-"""The planner as expert policy of the handling environments.
+"""The planner as expert policy of the handling environments: :class:`ExpertPolicy` (public as
+``mhandling.ExpertPolicy``).
 
-:class:`ExpertPolicy` plans the whole queue of the current episode's factory with the
-time-varying-graph planner (:func:`mhandling.planning.planner.plan_domain`) when it first sees the
-episode, then emits its plan's steps in the order of their planned starts.
-
-* ``abstract`` mode: the next step once its planned start has come, otherwise *wait*. The plan
-  is made with ``timing="early"`` (every step at its earliest start), whose steps all start
-  at instants the environment stops at (ends of arcs, releases, arrivals of free mobile
-  end-effectors), so the episode's makespan equals the plan's makespan.
-* ``kinematic`` mode: executed durations differ from the planned ones, so the clock is not
-  followed: the next step as soon as the mask allows it, otherwise *wait* (the paper's rule
-  for its command list: in order, each once its end-effectors are free). The plan is made with
-  the scene's kinematic check of every arc (the planner's backtracking), as ``mhandling run``
-  does. A step whose motion fails is tried again.
-
-When the plan skips an object (no path given the others), the expert waits once its plan is
-done and the episode ends by truncation. Its ``predict`` has the signature of a
-stable-baselines3 policy.
+It plans the episode's queue (:func:`mhandling.planning.planner.plan_domain`, with the scene's
+kinematic check in the simulated modes) when it first sees the episode, then emits the plan's
+steps in the order of their planned starts: in ``abstract`` mode each once its start has
+come, in the simulated modes each as soon as the mask allows it. See
+docs/environments.md#the-expert.
 """
 
 from __future__ import annotations

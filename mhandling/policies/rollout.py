@@ -1,21 +1,9 @@
-"""Demonstrations: episodes of a policy in a handling environment, written to a folder.
+"""Demonstrations: episodes of a policy (``expert`` or ``random``) in a handling environment.
 
-Format ``mhandling-demos/1`` (numpy only, no HDF5): a folder with
-
-* ``metadata.json``: ``format``, ``env_id``, ``env_kwargs``, ``policy``, ``seed`` (of the first
-  episode; episode ``k`` is reset with ``seed + k``), ``observation_space`` and
-  ``action_space`` (their ``repr``), ``n_actions``, ``wait_action``, and per episode
-  ``file``, ``seed``, ``steps``, ``return``, ``terminated``, ``truncated``, ``makespan`` [s]
-  (``null`` when not terminated), ``end`` and ``failure`` (the last step's ``info["end"]`` and
-  ``info.get("failure")``, :mod:`mhandling.envs.handling`; ``null`` when there is none);
-* ``episode_0000.npz``, ... one per episode (:func:`numpy.savez_compressed`) with
-  ``observations`` (``T + 1`` x obs, float32: every observation, the last one included),
-  ``actions`` (``T``, int64), ``action_masks`` (``T`` x n_actions, bool: the mask seen before
-  each action), ``rewards`` (``T``, float32), ``terminated`` and ``truncated`` (scalars).
-
-These are the fields of the ``imitation`` library's ``TrajectoryWithRew(obs, acts, infos,
-terminal, rews)`` (``obs`` with its final observation, ``terminal = terminated``) and of
-stable-baselines3's replay buffers; :func:`load_episodes` reads them back.
+:func:`write_rollouts` records them into a folder of format ``mhandling-demos/1``
+(``metadata.json`` and one ``episode_NNNN.npz`` per episode) and :func:`load_episodes` reads
+them back as :class:`Episode`; :func:`make_env` makes the environment of an id or scenario
+name. Format: docs/formats.md#demonstrations-mhandling-demos1.
 """
 
 from __future__ import annotations
@@ -38,7 +26,9 @@ POLICIES = ("expert", "random")
 
 @dataclass(frozen=True)
 class Episode:
-    """One recorded episode (arrays as in the module docstring)."""
+    """One recorded episode: ``observations`` (``T + 1`` x obs, the last one included),
+    ``actions`` (``T``), ``action_masks`` (``T`` x n_actions, each seen before its action) and
+    ``rewards`` (``T``), as in docs/formats.md#demonstrations-mhandling-demos1."""
 
     observations: np.ndarray
     actions: np.ndarray
