@@ -452,3 +452,31 @@ def test_record_video_wrapper_writes_a_video(tmp_path) -> None:
     env.close()
     videos = list(folder.glob("*.mp4"))
     assert videos and videos[0].stat().st_size > 1000
+
+
+def test_environment_errors_live_in_mhandling_errors_with_their_bases() -> None:
+    import importlib
+
+    from mhandling import errors
+
+    assert issubclass(errors.EnvConfigError, errors.MhandlingError)
+    assert issubclass(errors.EnvConfigError, gym.error.Error)
+    assert issubclass(errors.EnvConfigError, ValueError)
+    assert issubclass(errors.ModeUnavailableError, errors.EnvConfigError)
+    assert issubclass(errors.BaselineConfigError, errors.InputError)
+    assert issubclass(errors.RunError, errors.MhandlingError)
+    for old in ("mhandling.env_errors", "mhandling.baselines.errors"):
+        sys.modules.pop(old, None)
+        with pytest.warns(DeprecationWarning, match="import mhandling.errors instead"):
+            module = importlib.import_module(old)
+        assert module.EnvConfigError is errors.EnvConfigError
+        assert module.RunError is errors.RunError
+
+
+def test_every_id_is_registered_at_the_new_module_paths() -> None:
+    for env_id in ENV_IDS:
+        entry = gym.spec(env_id).entry_point
+        assert entry in (
+            "mhandling.envs.handling:HandlingEnv",
+            "mhandling.envs.handling:RandomFactoryEnv",
+        )
