@@ -94,6 +94,9 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             draws are seeded by ``reset(seed=...)``.
     """
 
+    #: the factory of every episode (a scenario's); None when each reset draws one
+    _fixed: Bound | None = None
+
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 4}  # noqa: RUF012 (Env API)
 
     def __init__(self, scenario: str = "two_arms_two_mobiles", **options: Any) -> None:
@@ -111,7 +114,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self.source = loaded.source
         domain = loaded.domain
         self._configure(domain, Enumeration.of(domain), **options)
-        self._fixed: Bound | None = self.tables.bind(domain)
+        self._fixed = self.tables.bind(domain)
 
     # ---------------------------------------------------------------- set-up
 
@@ -181,8 +184,6 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             raise EnvConfigError("failures are injected into motions: use mode 'kinematic'")
         self.failures = tuple(failures)
         self.enumeration = enumeration
-        #: the factory of every episode (a scenario's); None when each reset draws one
-        self._fixed = None
         self.tables = Tables(enumeration)
         self.core = DecisionCore(self.tables)
         tb = self.tables
