@@ -20,6 +20,7 @@ from types import ModuleType
 #: is now a package (``mhandling.bench``, ``mhandling.cli``, ``mhandling.sim.scene``,
 #: ``mhandling.sim.motion``) keep their names through :func:`moved_names` in that package.
 MOVED: dict[str, str] = {
+    "mhandling.baselines.errors": "mhandling.errors",
     "mhandling.bounds": "mhandling.planning.bounds",
     "mhandling.checks": "mhandling.io.checks",
     "mhandling.commands": "mhandling.plans.commands",
@@ -29,7 +30,7 @@ MOVED: dict[str, str] = {
     "mhandling.domain": "mhandling.planning.domain",
     "mhandling.env_backend": "mhandling.envs.backends",
     "mhandling.env_bench": "mhandling.bench.env",
-    "mhandling.env_errors": "mhandling.envs.errors",
+    "mhandling.env_errors": "mhandling.errors",
     "mhandling.env_render": "mhandling.envs.render",
     "mhandling.expert": "mhandling.policies.expert",
     "mhandling.gantt": "mhandling.plans.gantt",

@@ -125,9 +125,9 @@ def evaluate(
     episode finished (the JSON and the row are written first; why on stderr)."""
     from mhandling.baselines.compare import add_evaluation, check_comparison
     from mhandling.baselines.evaluate import evaluate as evaluate_policy
-    from mhandling.baselines.policies import NAMED_POLICIES, find_saved
+    from mhandling.baselines.policies import find_saved
 
-    name = policy if policy in NAMED_POLICIES else find_saved(policy).algo
+    name = policy if policy in tuple(PolicyName) else find_saved(policy).algo
     if table is not None:
         check_comparison(table)  # before the evaluation, which may take minutes
     result = evaluate_policy(policy, env, episodes=episodes, seed=seed, mode=mode)
