@@ -49,10 +49,11 @@ if TYPE_CHECKING:
     from rich.console import Console
 
     from mhandling.io.scenario import Scenario
-    from mhandling.planning.domain import Arc
+    from mhandling.planning.domain import Arc, Domain
     from mhandling.plans.plan import Plan
     from mhandling.sim.execution.executor import ExecutedAction, Interval, RunReport
     from mhandling.sim.execution.failures import FailureRule
+    from mhandling.sim.grasp.cartesian import KinematicChecker
     from mhandling.sim.scene.builder import Scene
 
 #: format tag of the run report
@@ -150,9 +151,12 @@ def run_scenario(
     from mhandling.sim.render import ensure_gl
 
     ensure_gl()
-    from mhandling.sim.grasp.cartesian import plan_with_kinematics
+    from mhandling.sim.grasp.cartesian import make_checker, plan_with_kinematics
+    from mhandling.sim.scene.builder import build_scene
 
-    planned = plan_with_kinematics(scenario)
+    scene = build_scene(scenario)
+    checker = make_checker(scene)
+    planned = plan_with_kinematics(scenario, scene=scene, checker=checker)
     plan, _, removed = planned
     checked_json(plan, domain, scenario.source, {o: [a.key for a in r] for o, r in removed.items()})
     return _execute(
@@ -167,6 +171,8 @@ def run_scenario(
         seed=seed,
         failures=failures,
         dispatch=dispatch,
+        domain=domain,
+        checker=checker,
     )
 
 
@@ -183,8 +189,13 @@ def _execute(
     seed: int,
     failures: tuple[FailureRule, ...] = (),
     dispatch: str = "commands",
+    domain: Domain | None = None,
+    checker: KinematicChecker | None = None,
 ) -> dict[str, Any]:
-    """The second half of :func:`run_scenario`, from the output of ``plan_with_kinematics``."""
+    """The second half of :func:`run_scenario`, from the output of ``plan_with_kinematics``:
+    execute the plan, turn the report into the run JSON. ``domain`` and ``checker`` are those
+    of planning (the executor converts steps through the checker's cache); without them the
+    executor builds the domain again and converts every step itself."""
     from mhandling.sim import video as video_mod
     from mhandling.sim.execution.executor import Executor
     from mhandling.sim.worlds.physics import PhysicsWorld
@@ -209,6 +220,8 @@ def _execute(
             progress=on_progress,
             on_step=on_step,
             dispatch=dispatch,
+            domain=domain,
+            checker=checker,
         )
         return ex.execute(plan)
 
@@ -406,6 +419,8 @@ def run_command(
             seed=seed,
             failures=failures,
             dispatch=dispatch,
+            domain=loaded.domain,
+            checker=checker,
         )
         bar.update(task, completed=total, description="done")
     seconds = time.perf_counter() - started

@@ -13,10 +13,11 @@ import pytest
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import load_scenario
 from mhandling.plans.plan import Action, ActionType
+from mhandling.sim.collision import gripper_geoms
 from mhandling.sim.execution import executor as execute
 from mhandling.sim.execution.executor import Executor
 from mhandling.sim.grasp.cartesian import Pose
-from mhandling.sim.motion.planning import ArmValidity, MotionError, gripper_geoms, plan_arm
+from mhandling.sim.motion.planning import ArmValidity, MotionError, plan_arm
 from mhandling.sim.scene import names
 from mhandling.sim.scene.builder import Scene, build_scene
 from mhandling.sim.worlds.physics import PhysicsWorld
@@ -146,9 +147,7 @@ def _place(ex: Executor, where: str) -> None:
 def _taking(ex: Executor, obj: str) -> None:
     """KL runs its move to take ``obj`` (what the executor does when that move starts)."""
     ex.running[ARM] = execute._Task(Action(ActionType.MOVE, ARM, obj, "w"), 0, 0.0, 10.0)
-    approach = getattr(ex.world, "approach", None)
-    if approach is not None:
-        approach(obj, ARM)
+    ex.world.approach(obj, ARM)
 
 
 @pytest.mark.parametrize("mode", ["kinematic", "physics"])

@@ -17,6 +17,7 @@ from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import load_scenario
 from mhandling.pipeline import run_scenario
 from mhandling.plans.plan import Plan
+from mhandling.sim import collision
 from mhandling.sim.execution import executor as execute
 from mhandling.sim.grasp.cartesian import Pose, StepConversion, convert_step, plan_with_kinematics
 from mhandling.sim.motion.planning import (
@@ -349,7 +350,7 @@ def test_a_crash_stays_shallow_in_dynamics_and_is_counted() -> None:
             assert dist < -world.penetration
             if {geom_entity(m, g1), geom_entity(m, g2)} == {"M1", "M2"}:
                 deepest = max(deepest, -dist)
-    assert world.penetration < deepest < execute.PENETRATION
+    assert world.penetration < deepest < collision.PENETRATION
     assert world.tracking_error.base > 0.1  # M1 did not get where it was sent
 
 

@@ -27,6 +27,7 @@ from mhandling.sim.execution import executor as execute
 from mhandling.sim.execution.executor import execute_kinematic
 from mhandling.sim.grasp.cartesian import plan_with_kinematics
 from mhandling.sim.video import VideoRecorder, expected_frames
+from mhandling.sim.worlds.kinematic import KinematicWorld
 
 DT = 0.02
 
@@ -147,7 +148,7 @@ def test_run_command_exits_1_on_a_collision_and_lists_them(
 ) -> None:
     # every contact of object1 counts (not only those deeper than 5 mm): it is delivered, but
     # it touches its tables and M1's tray while it is handed over, two collisions in all
-    monkeypatch.setattr(execute, "PENETRATION", -1e-3)
+    monkeypatch.setattr(KinematicWorld, "penetration", -1e-3)
     monkeypatch.setattr(run_module, "LISTED", 1)
     path = tmp_path / "one.yaml"
     path.write_text(yaml.safe_dump(_one_object_data()))

@@ -109,6 +109,9 @@ class Action:
     start: float = 0.0
     end: float = 0.0
     loaded: bool = False  #: a move that carries the object (a displacement step)
+    #: index of the step it belongs to in its object's steps (None: not known, e.g. read from
+    #: JSON); not written, not compared
+    step: int | None = field(default=None, compare=False)
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {

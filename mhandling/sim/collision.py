@@ -1,4 +1,13 @@
-"""Collision checks that only look at what moves: bitmask-filtered copies of a MuJoCo model.
+"""Collisions: THE contact rule (what may touch what) and focused copies of a MuJoCo model.
+
+The contact rule (:func:`handling_geoms`, :class:`ContactRule`): an arm's gripper (mount,
+palm, fingers, pads) may touch the object it holds or goes to take, its links may not; a
+passive holder (table, tray, pallet) may touch what it holds or is handing over; two
+end-effectors never touch; two objects touch only when neither is held by an arm. The arm
+planner (:func:`~mhandling.sim.motion.planning.plan_arm`, through :func:`handling_geoms`) and
+the executor's contact check (:class:`ContactRule`) both follow it.
+
+Focused models, collision checks that only look at what moves: bitmask-filtered copies.
 
 A planner asks, thousands of times, whether one arm (and what it carries) touches anything at a
 configuration. :func:`mujoco.mj_collision` on the whole scene would also compute every contact
@@ -37,10 +46,21 @@ says so and :meth:`FocusedModel.relevant` sorts the contacts in Python instead.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
+
+from mhandling.sim.scene import names
+
+if TYPE_CHECKING:
+    from mhandling.sim.scene.builder import Scene
+
+#: contacts deeper than this [m] are collisions in a kinematic run (a physics world has its own
+#: threshold) and in the executor's check of crossing drives
+PENETRATION = 5e-3
 
 #: geom classes of a :class:`FocusedModel` (the moving ones, and a held object, from MOVING up)
 NONE, ENV, TAKEN, MOVING, SKIPPED, CARRIED = 0, 1, 2, 3, 4, 5
@@ -258,3 +278,75 @@ def focus_model(
         conaffinity[taken_m] = 0
     set_collision_fields(focused, contype=contype, conaffinity=conaffinity)
     return FocusedModel(focused, classes, needs_filter)
+
+
+# --------------------------------------------------------------------------- the contact rule
+
+
+def gripper_root(model: mujoco.MjModel, ee: str) -> int:
+    """The body of arm ``ee``'s gripper (``E/gripper/gripper_base``), or its last link's when
+    the model has no gripper."""
+    gripper = int(
+        mujoco.mj_name2id(
+            model, mujoco.mjtObj.mjOBJ_BODY, f"{names.gripper_prefix(ee)}gripper_base"
+        )
+    )
+    if gripper >= 0:
+        return gripper
+    return int(model.jnt_bodyid[model.joint(names.arm_joints(ee)[-1]).id])
+
+
+def gripper_geoms(model: mujoco.MjModel, ee: str) -> np.ndarray:
+    """Boolean mask over the geoms of arm ``ee``'s gripper (mount, palm, fingers, pads: the
+    subtree of ``E/gripper/gripper_base``)."""
+    return subtree_mask(model, gripper_root(model, ee))[model.geom_bodyid]
+
+
+def handling_geoms(model: mujoco.MjModel, ee: str) -> np.ndarray:
+    """Boolean mask over the geoms of arm ``ee`` that may touch the object it holds or goes
+    to take: its gripper's, not its links' (the contact rule for an arm)."""
+    return gripper_geoms(model, ee)
+
+
+@dataclass
+class ContactRule:
+    """Which contacts between the entities of a scene are collisions during a run (the
+    module docstring's rule).
+
+    Attributes:
+        scene: The scene.
+    """
+
+    scene: Scene
+    _masks: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    def handling(self, ee: str) -> np.ndarray:
+        """:func:`handling_geoms` of arm ``ee`` (cached)."""
+        mask = self._masks.get(ee)
+        if mask is None:
+            mask = self._masks[ee] = handling_geoms(self.scene.model, ee)
+        return mask
+
+    def counts(
+        self,
+        ea: str,
+        eb: str,
+        geoms: tuple[int, int],
+        holder_of: Callable[[str], str | None],
+        handling: Mapping[str, str],
+    ) -> bool:
+        """Whether a contact between entities ``ea`` and ``eb`` (geoms ``geoms``, in that
+        order) is a collision, when ``holder_of(obj)`` is the end-effector holding an object
+        and ``handling[ee]`` the object of an end-effector's running action."""
+        ees, objects = self.scene.end_effectors, self.scene.objects
+        if ea in ees and eb in ees:
+            return True
+        for (e, o), g in zip(((ea, eb), (eb, ea)), geoms, strict=True):
+            if e in ees and o in objects:
+                handles = holder_of(o) == e or handling.get(e) == o
+                if not ees[e].active:  # a table, tray or pallet
+                    return not handles
+                return not (handles and bool(self.handling(e)[g]))
+        if ea in objects and eb in objects:
+            return any((h := holder_of(o)) is not None and ees[h].active for o in (ea, eb))
+        return False

@@ -105,16 +105,19 @@ import math
 from collections import deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
-from typing import Protocol
+from functools import partial
 
 import mujoco
 import numpy as np
 
 from mhandling.errors import MhandlingError
 from mhandling.planning.domain import Arc, Domain, ObjectSpec, State
+from mhandling.plans.commands import step_actions, with_steps
 from mhandling.plans.plan import Action, ActionType, Command, Plan, Step, holds_of
+from mhandling.sim.collision import PENETRATION, ContactRule
 from mhandling.sim.execution.failures import FailureInjector, FailureRule, check_rules
 from mhandling.sim.grasp.cartesian import (
+    KinematicChecker,
     Pose,
     StepConversion,
     convert_step,
@@ -130,16 +133,14 @@ from mhandling.sim.motion.planning import (
     OccupancyGrid,
     Trajectory,
     base_footprint,
-    gripper_geoms,
     plan_arm,
     plan_base,
     time_parameterize,
 )
 from mhandling.sim.scene.builder import Scene, geom_entity
-from mhandling.sim.worlds.kinematic import Holder, KinematicWorld
+from mhandling.sim.worlds.kinematic import KinematicWorld
+from mhandling.sim.worlds.protocol import World
 
-#: contacts deeper than this [m] are collisions
-PENETRATION = 5e-3
 #: a delivered object is within this distance [m] of its goal pose
 POS_TOLERANCE = 0.02
 #: and within this angle [rad] of its goal orientation
@@ -177,23 +178,6 @@ PARK_DIRECTIONS = 16
 
 #: ``(object, start, end)`` [s]; ``end`` is ``inf`` for an object's goal holder
 Interval = tuple[str, float, float]
-
-
-class World(Protocol):
-    """What the executor needs of a world
-    (:class:`~mhandling.sim.worlds.kinematic.KinematicWorld`)."""
-
-    mode: str
-    data: mujoco.MjData
-    holders: dict[str, Holder]
-
-    def object_pose(self, obj: str) -> Pose: ...
-    def holder_of(self, obj: str) -> str | None: ...
-    def joint_positions(self, qadr: tuple[int, ...]) -> np.ndarray: ...
-    def attach(self, obj: str, ee: str, pose: Pose) -> None: ...
-    def set_joints(self, qadr: tuple[int, ...], q: np.ndarray, qdot: np.ndarray) -> None: ...
-    def step(self, dt: float) -> None: ...
-    def forward(self) -> None: ...
 
 
 class ExecutionError(MhandlingError):
@@ -370,12 +354,19 @@ class _Task:
 
 @dataclass(frozen=True)
 class _Queued:
-    """An action waiting for its end-effector; ``k`` is its step's index when known, ``group``
-    the command it was dispatched with."""
+    """An action waiting for its end-effector: ``direct`` when it is part of a step started
+    with :meth:`Executor.start_step`, ``group`` the command it was dispatched with."""
 
     action: Action
-    k: int | None = None
+    direct: bool = False
     group: int = -1
+
+    @property
+    def k(self) -> int:
+        """The index of its step in its object's steps."""
+        if self.action.step is None:
+            raise ExecutionError(f"the action '{self.action}' does not know its step")
+        return self.action.step
 
 
 @dataclass
@@ -405,29 +396,6 @@ def _intervals(holds: list) -> dict[str, list[Interval]]:
     for h in holds:
         out.setdefault(h.ee, []).append((h.object, float(h.start), float(h.end)))
     return out
-
-
-def step_actions(domain: Domain, obj: str, step: Step) -> tuple[Command, ...]:
-    """The commands that carry out one step alone: for a grasp transition, the approach (a move
-    of each movable participant to the workspace) then the transfer (grasp and ungrasp); for a
-    displacement, the loaded move."""
-    ees = domain.ee_by_name
-    ws = step.source.workspace
-    if not step.is_transition:
-        move = Action(ActionType.MOVE, step.source.ee, obj, step.target.workspace, loaded=True)
-        return (Command(0, step.start, (move,)),)
-    giver, taker = step.source.ee, step.target.ee
-    approach = []
-    if ees[taker].movable:
-        approach.append(Action(ActionType.MOVE, taker, obj, ws))
-    if ees[giver].movable:
-        approach.append(Action(ActionType.MOVE, giver, obj, ws, loaded=True))
-    transfer = (
-        Action(ActionType.GRASP, taker, obj, ws, step.start, step.end),
-        Action(ActionType.UNGRASP, giver, obj, ws, step.start, step.end),
-    )
-    out = [Command(0, step.start, tuple(approach))] if approach else []
-    return (*out, Command(len(out), step.start, transfer))
 
 
 def _parts(items: tuple[_Queued, ...]) -> list[tuple[_Queued, ...]]:
@@ -469,11 +437,14 @@ class Executor:
             has started) or ``"dependencies"`` (each command is split into its independent
             parts, hand-overs that share no end-effector and no object, and a part waits only
             for the earlier parts that share one with it; see :data:`DISPATCH`).
-        checker: The arc checker used to replan (default: the kinematic check of the scene).
+        checker: The kinematic checker of the scene, used to replan and to convert steps (its
+            cache holds the conversions of planning; default: a new one to replan, steps
+            converted without a cache).
         progress: Called as ``progress(t, text)`` when an action starts, is skipped or fails,
             a robot gives way, a collision is seen, a replan is made.
         on_step: Called as ``on_step(t, data)`` at ``t = 0`` and after every control step with
             positions computed (to record a video); it must not change ``data``.
+        domain: The planning domain of the scene's scenario (default: built from it).
     """
 
     def __init__(
@@ -487,9 +458,10 @@ class Executor:
         replan: bool = True,
         planner: str = "sipp",
         dispatch: str = "commands",
-        checker: Callable | None = None,
+        checker: KinematicChecker | None = None,
         progress: Callable[[float, str], None] | None = None,
         on_step: Callable[[float, mujoco.MjData], None] | None = None,
+        domain: Domain | None = None,
     ) -> None:
         self.scene = scene
         self.dt = dt
@@ -505,7 +477,11 @@ class Executor:
         self._checker = checker
         self.progress = progress
         self.on_step = on_step
-        self.domain = domain_of(scene.scenario)
+        self.domain = domain if domain is not None else domain_of(scene.scenario)
+        #: the conversion of a step: the given checker's (its cache holds those of planning)
+        self.convert: Callable[[str, Step], StepConversion] = (
+            checker.convert if checker is not None else partial(convert_step, scene)
+        )
         rules = tuple(failures)
         check_rules(rules, self.domain)
         self.injector = FailureInjector(rules, seed)
@@ -517,7 +493,6 @@ class Executor:
         # the steps being executed, per object, and how far each is
         self.steps: dict[str, list[Step]] = {}
         self.progress_k: dict[str, int] = {}
-        self.cursor: dict[str, int] = {}
         self.convs: dict[tuple[str, int], StepConversion] = {}
         self.done_transfer: set[tuple[str, int]] = set()
         self.transfer_times: dict[tuple[str, int], list[float]] = {}
@@ -543,7 +518,7 @@ class Executor:
         self.replans: list[Replan] = []
         self.actions: list[ExecutedAction] = []
         self.collisions: dict[tuple[str, str], str] = {}
-        self.grippers: dict[str, np.ndarray] = {}  #: per arm, the mask of its gripper's geoms
+        self.contact_rule = ContactRule(scene)
         self.plan: Plan | None = None
         entries = {o.name: o for o in scene.scenario.objects}
         for obj in scene.objects:
@@ -560,6 +535,7 @@ class Executor:
 
     def execute(self, plan: Plan) -> RunReport:
         """Run ``plan``'s commands to the end and report (the object of ``plan.commands``)."""
+        plan = with_steps(self.domain, plan)
         self.plan = plan
         for op in plan.planned:
             self.steps[op.name] = list(op.steps)
@@ -573,9 +549,7 @@ class Executor:
                         self.failed.setdefault(task.action.object, f"{task.action} did not end")
                 break
             self._advance()
-        settle = getattr(self.world, "settle", None)  # physics: objects come to rest first
-        if settle is not None:
-            settle(self.dt)
+        self.world.settle(self.dt)  # physics: objects come to rest first
         return self.report()
 
     def start_step(self, obj: str, step: Step) -> None:
@@ -591,15 +565,16 @@ class Executor:
                 f"{obj} is in state {self.state.get(obj)}, not {step.source}: cannot start "
                 f"{step.source} -> {step.target}"
             )
-        cmds = step_actions(self.domain, obj, step)
-        busy = sorted({a.ee for c in cmds for a in c.actions} & self._busy())
-        if busy:
-            raise ExecutionError(f"{obj}: {', '.join(busy)} busy at {self.t:.2f} s")
         steps = self.steps.setdefault(obj, [])
         k = len(steps)
-        steps.append(replace(step, start=self.t, end=self.t + (step.end - step.start)))
+        timed = replace(step, start=self.t, end=self.t + (step.end - step.start))
+        cmds = [c for c in step_actions(self.domain, obj, [*steps, timed], k, alone=True) if c]
+        busy = sorted({a.ee for c in cmds for a in c} & self._busy())
+        if busy:
+            raise ExecutionError(f"{obj}: {', '.join(busy)} busy at {self.t:.2f} s")
+        steps.append(timed)
         self.progress_k[obj] = k
-        self.streams.append(deque(tuple(_Queued(a, k) for a in c.actions) for c in cmds))
+        self.streams.append(deque(tuple(_Queued(a, direct=True) for a in c) for c in cmds))
         self._settle_instant()
 
     def run_until_step_done(self, until: float = math.inf) -> list[StepDone]:
@@ -777,8 +752,7 @@ class Executor:
         a = item.action
         if a.type is ActionType.MOVE:
             return False
-        k = item.k if item.k is not None else self._step_of(a, advance=False)
-        return (a.object, k) in self.transfer_times
+        return (a.object, item.k) in self.transfer_times
 
     def _advance(self) -> None:
         """One control step: joints along their trajectories, the world steps, contacts."""
@@ -798,20 +772,12 @@ class Executor:
         self._check_contacts()
 
     def _check_contacts(self) -> None:
-        model, data = self.scene.model, self.world.data
+        model = self.scene.model
         busy = {ee: task.action.object for ee, task in self.running.items()}
-        ee_names, obj_names = set(self.scene.end_effectors), set(self.scene.objects)
-        # physics: every contact of the step's substeps deeper than the world's threshold
-        step_contacts = getattr(self.world, "step_contacts", None)
-        if step_contacts is not None:
-            rows = step_contacts()
-        else:
-            con, n = data.contact, data.ncon
-            deep = np.flatnonzero(con.dist[:n] < -PENETRATION)
-            rows = [(int(con.geom[i, 0]), int(con.geom[i, 1]), float(con.dist[i])) for i in deep]
-        for g1, g2, dist in rows:
+        holder_of = self.world.holder_of
+        for g1, g2, dist in self.world.step_contacts():
             ea, eb = geom_entity(model, g1), geom_entity(model, g2)
-            if ea == eb or not self._counts(ea, eb, busy, ee_names, obj_names, (g1, g2)):
+            if ea == eb or not self.contact_rule.counts(ea, eb, (g1, g2), holder_of, busy):
                 continue
             ga = model.geom(g1).name or f"geom{g1}"
             gb = model.geom(g2).name or f"geom{g2}"
@@ -822,39 +788,6 @@ class Executor:
                 )
                 self._say(f"collision {self.collisions[pair]}")
 
-    def _counts(
-        self,
-        ea: str,
-        eb: str,
-        busy: dict[str, str],
-        ee_names: set[str],
-        obj_names: set[str],
-        geoms: tuple[int, int],
-    ) -> bool:
-        """Whether a contact between entities ``ea`` and ``eb`` (geoms ``geoms``, in that
-        order) is a collision."""
-        if ea in ee_names and eb in ee_names:
-            return True
-        holder = self.world.holder_of
-        for (e, o), g in zip(((ea, eb), (eb, ea)), geoms, strict=True):
-            if e in ee_names and o in obj_names:
-                handles = holder(o) == e or busy.get(e) == o
-                if not self.scene.end_effectors[e].active:  # a table, tray or pallet
-                    return not handles
-                # an arm: only its gripper may touch what it holds or goes to take
-                return not (handles and bool(self._gripper_geoms(e)[g]))
-        if ea in obj_names and eb in obj_names:
-            active = self.scene.end_effectors
-            return any((h := holder(o)) is not None and active[h].active for o in (ea, eb))
-        return False
-
-    def _gripper_geoms(self, ee: str) -> np.ndarray:
-        """Mask of the geoms of active end-effector ``ee``'s gripper (cached)."""
-        mask = self.grippers.get(ee)
-        if mask is None:
-            mask = self.grippers[ee] = gripper_geoms(self.scene.model, ee)
-        return mask
-
     # ---- steps and actions
 
     def _qadr(self, joints: tuple[str, ...]) -> tuple[int, ...]:
@@ -864,36 +797,8 @@ class Executor:
     def _conv(self, obj: str, k: int) -> StepConversion:
         key = (obj, k)
         if key not in self.convs:
-            self.convs[key] = convert_step(self.scene, obj, self.steps[obj][k])
+            self.convs[key] = self.convert(obj, self.steps[obj][k])
         return self.convs[key]
-
-    def _step_of(self, a: Action, *, advance: bool = True) -> int:
-        """The index of the step of ``a.object``'s steps that action ``a`` leads to."""
-        steps = self.steps[a.object]
-        start = self.cursor.get(a.object, 0)
-        for k in range(start, len(steps)):
-            s = steps[k]
-            ws = s.source.workspace
-            if a.type is ActionType.GRASP:
-                ok = s.is_transition and s.target.ee == a.ee and ws == a.workspace
-            elif a.type is ActionType.UNGRASP:
-                ok = s.is_transition and s.source.ee == a.ee and ws == a.workspace
-            elif not a.loaded:
-                ok = s.is_transition and s.target.ee == a.ee and ws == a.workspace
-            elif s.is_transition:
-                ok = s.source.ee == a.ee and ws == a.workspace
-            else:
-                nxt = steps[k + 1] if k + 1 < len(steps) else None
-                ok = (
-                    s.source.ee == a.ee
-                    and s.target.workspace == a.workspace
-                    and (nxt is None or not nxt.is_transition or nxt.source.ee != a.ee)
-                )
-            if ok:
-                if advance:
-                    self.cursor[a.object] = k
-                return k
-        raise MotionError(a.ee, f"no step of {a.object}'s plan matches the action '{a}'")
 
     def _waits(self, item: _Queued) -> bool:
         """Whether ``item`` must wait: for the end of its object's previous transfer (the
@@ -903,10 +808,7 @@ class Executor:
         a = item.action
         if a.object in self.failed:
             return False
-        try:
-            k = item.k if item.k is not None else self._step_of(a, advance=False)
-        except MotionError:
-            return False
+        k = item.k
         for task in self.running.values():
             b = task.action
             if b.object == a.object and b.type is not ActionType.MOVE and task.step_index != k:
@@ -999,17 +901,17 @@ class Executor:
             return self._skipped(item)
         k = -1
         try:
-            k = item.k if item.k is not None else self._step_of(a)
+            k = item.k
             step = self.steps[a.object][k]
             if a.type is not ActionType.MOVE:
-                check = getattr(self.world, "check_grasp", None)  # the physics world's reach
                 arm = self.scene.end_effectors[a.ee].active
-                if check is not None and a.type is ActionType.GRASP and arm:
-                    check(a.object, a.ee, grasp_point(self.scene, a.object, step.target.grasp))
+                if a.type is ActionType.GRASP and arm:  # the physics world's reach
+                    point = grasp_point(self.scene, a.object, step.target.grasp)
+                    self.world.check_grasp(a.object, a.ee, point)
                 dur = step.end - step.start
                 dur = dur if dur > 0 else DEFAULT_HANDLING
                 self.transfer_times.setdefault((a.object, k), []).append(t)
-                task = _Task(a, k, t, dur, direct=item.k is not None)
+                task = _Task(a, k, t, dur, direct=item.direct)
                 if a.type is ActionType.UNGRASP and self.scene.end_effectors[a.ee].active:
                     self._add_retreat(task)
                 return task
@@ -1027,7 +929,7 @@ class Executor:
                     return None
                 raise
             self.wait_since.pop(a.ee, None)
-            task.direct = item.k is not None
+            task.direct = item.direct
             return task
         except MotionError as e:
             self.wait_since.pop(a.ee, None)
@@ -1077,7 +979,7 @@ class Executor:
         a = item.action
         text = f"{a} at {self.t:.2f} s: {reason}"
         self._say(f"fail {text}")
-        if item.k is not None:  # a single step: its other actions are dropped
+        if item.direct:  # a single step: its other actions are dropped
             for q in self.queues.values():
                 for x in [x for x in q if x.action.object == a.object and x.k == item.k]:
                     q.remove(x)
@@ -1130,9 +1032,8 @@ class Executor:
         if float(np.max(np.abs(q1 - q0))) < SAME_Q:
             return _Task(a, k, t, 0.0)
         holds = self.world.holder_of(a.object) == a.ee
-        approach = getattr(self.world, "approach", None)  # physics: the fingers pass through
-        if approach is not None and info.active and not holds:
-            approach(a.object, a.ee)
+        if info.active and not holds:  # physics: the fingers pass through
+            self.world.approach(a.object, a.ee)
         if info.active:
             path = plan_arm(
                 self.scene,
@@ -1442,7 +1343,7 @@ class Executor:
     # ---- replanning
 
     @property
-    def checker(self) -> Callable:
+    def checker(self) -> KinematicChecker:
         if self._checker is None:
             from mhandling.sim.grasp.cartesian import make_checker
 
@@ -1535,7 +1436,6 @@ class Executor:
             q.clear()
         self.streams = []
         self.convs.clear()
-        self.cursor.clear()
         self.done_transfer.clear()
         self.transfer_times.clear()
         planned = {o.name: o for o in plan.planned} if plan is not None else {}

@@ -63,6 +63,8 @@ from mhandling.sim.collision import (
     FocusedModel,
     focus_model,
     geom_label,
+    gripper_root,
+    handling_geoms,
     set_collision_fields,
     subtree_mask,
 )
@@ -320,22 +322,6 @@ def _entity_bodies(model: mujoco.MjModel, entity: str) -> np.ndarray:
     return out
 
 
-def _gripper_root(model: mujoco.MjModel, ee: str) -> int:
-    """The body of arm ``ee``'s gripper (``E/gripper/gripper_base``), or its last link's when
-    the model has no gripper."""
-    gripper = _body_id(model, f"{names.gripper_prefix(ee)}gripper_base")
-    if gripper >= 0:
-        return gripper
-    return int(model.jnt_bodyid[model.joint(names.arm_joints(ee)[-1]).id])
-
-
-def gripper_geoms(model: mujoco.MjModel, ee: str) -> np.ndarray:
-    """Boolean mask over the geoms of arm ``ee``'s gripper (mount, palm, fingers, pads: the
-    subtree of ``E/gripper/gripper_base``), the only geoms of an arm that may touch the object
-    it goes to take."""
-    return subtree_mask(model, _gripper_root(model, ee))[model.geom_bodyid]
-
-
 class ArmValidity:
     """Collision check of one arm of a scene at joint angles ``q`` (see the module text).
 
@@ -409,8 +395,7 @@ class ArmValidity:
         self.upper: np.ndarray = ranges[:, 1].copy()
 
         moving_bodies = subtree_mask(model, int(model.jnt_bodyid[ids[0]]))
-        self._gripper = _gripper_root(model, ee)
-        gripper_bodies = subtree_mask(model, self._gripper)
+        self._gripper = gripper_root(model, ee)
 
         carried_bodies = np.zeros(model.nbody, dtype=bool)
         self._held_body = -1
@@ -452,7 +437,7 @@ class ArmValidity:
             model,
             moving_bodies[gb],
             carried=carried_bodies[gb],
-            skipped=gripper_bodies[gb],
+            skipped=handling_geoms(model, ee),  # the contact rule
             taken=taken_bodies[gb],
             ignored=ignored_bodies[gb],
         )

@@ -8,7 +8,7 @@ objects are placed by setting their free joint so that they follow their holder 
 holding frame ``tcp``, a passive holder's surface frame) with the relative pose they had when
 taken. A physics world (``mhandling.sim.worlds.physics``) implements the same methods with
 actuators,
-``mj_step`` and weld equalities.
+``mj_step`` and weld equalities. Both satisfy :class:`~mhandling.sim.worlds.protocol.World`.
 
 Lengths in metres, times in seconds.
 """
@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from mhandling.sim.collision import PENETRATION
 from mhandling.sim.grasp.cartesian import Pose
 from mhandling.sim.scene.builder import Scene
 
@@ -50,6 +51,8 @@ class KinematicWorld:
 
     #: the world's name in reports (``mode``)
     mode = "kinematic"
+    #: contacts deeper than this [m] are collisions (:meth:`step_contacts`)
+    penetration = PENETRATION
 
     # ---- reading the state
 
@@ -67,6 +70,17 @@ class KinematicWorld:
         """The current values of the joints at ``qadr`` (rad or m)."""
         return np.array([self.data.qpos[i] for i in qadr])
 
+    def step_contacts(self) -> list[tuple[int, int, float]]:
+        """The geom pairs touching deeper than :attr:`penetration` after the last
+        :meth:`step`: ``(geom1, geom2, dist)``, ``dist`` [m] negative."""
+        con, n = self.data.contact, self.data.ncon
+        deep = np.flatnonzero(con.dist[:n] < -self.penetration)
+        return [(int(con.geom[i, 0]), int(con.geom[i, 1]), float(con.dist[i])) for i in deep]
+
+    def check_grasp(self, obj: str, ee: str, point: np.ndarray | None = None) -> None:
+        """Every grasp reaches here: the arm's configuration is the conversion's."""
+        del obj, ee, point
+
     # ---- changing it
 
     def attach(self, obj: str, ee: str, pose: Pose) -> None:
@@ -75,6 +89,10 @@ class KinematicWorld:
         p, r = self._site_frame(site)
         self.holders[obj] = Holder(ee, site, r.T @ (pose.pos - p), r.T @ pose.matrix)
         self._place(obj, pose)
+
+    def approach(self, obj: str, ee: str) -> None:
+        """Nothing to do: objects are placed, not touched."""
+        del obj, ee
 
     def set_joints(self, qadr: tuple[int, ...], q: np.ndarray, qdot: np.ndarray) -> None:
         """Command joints at ``qadr`` to positions ``q`` (velocities ``qdot``) for this step."""
@@ -94,6 +112,11 @@ class KinematicWorld:
             p, r = self._site_frame(h.site)
             self._place(obj, Pose.of(p + r @ h.rel_pos, r @ h.rel_mat))
         mujoco.mj_forward(self.scene.model, self.data)
+
+    def settle(self, dt: float = 0.02) -> float:
+        """Nothing comes to rest without dynamics: no time taken."""
+        del dt
+        return 0.0
 
     # ---- internals
 
