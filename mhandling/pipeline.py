@@ -51,8 +51,8 @@ if TYPE_CHECKING:
     from mhandling.io.scenario import Scenario
     from mhandling.planning.domain import Arc, Domain
     from mhandling.plans.plan import Plan
-    from mhandling.sim.execution.executor import ExecutedAction, Interval, RunReport
     from mhandling.sim.execution.failures import FailureRule
+    from mhandling.sim.execution.report import ExecutedAction, Interval, RunReport
     from mhandling.sim.grasp.cartesian import KinematicChecker
     from mhandling.sim.scene.builder import Scene
 
@@ -99,7 +99,7 @@ def check_mode(mode: str) -> None:
 
 def check_dispatch(dispatch: str) -> None:
     """Raise :class:`RunModeError` unless ``dispatch`` is a way of starting commands."""
-    from mhandling.sim.execution.executor import DISPATCH
+    from mhandling.sim.execution.dispatch import DISPATCH
 
     if dispatch not in DISPATCH:
         raise RunModeError(f"unknown dispatch {dispatch!r}; choose one of {', '.join(DISPATCH)}")
@@ -569,7 +569,7 @@ def bench_dispatch(
     from rich.console import Console as RichConsole
     from rich.table import Table
 
-    from mhandling.sim.execution.executor import DISPATCH
+    from mhandling.sim.execution.dispatch import DISPATCH
     from mhandling.sim.grasp.cartesian import plan_with_kinematics
     from mhandling.sim.render import ensure_gl
 

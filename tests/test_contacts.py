@@ -14,8 +14,8 @@ from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import load_scenario
 from mhandling.plans.plan import Action, ActionType
 from mhandling.sim.collision import gripper_geoms
-from mhandling.sim.execution import executor as execute
 from mhandling.sim.execution.executor import Executor
+from mhandling.sim.execution.tasks import Task
 from mhandling.sim.grasp.cartesian import Pose
 from mhandling.sim.motion.planning import ArmValidity, MotionError, plan_arm
 from mhandling.sim.scene import names
@@ -146,7 +146,7 @@ def _place(ex: Executor, where: str) -> None:
 
 def _taking(ex: Executor, obj: str) -> None:
     """KL runs its move to take ``obj`` (what the executor does when that move starts)."""
-    ex.running[ARM] = execute._Task(Action(ActionType.MOVE, ARM, obj, "w"), 0, 0.0, 10.0)
+    ex.running[ARM] = Task(Action(ActionType.MOVE, ARM, obj, "w"), 0, 0.0, 10.0)
     ex.world.approach(obj, ARM)
 
 

@@ -13,12 +13,14 @@ from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import load_scenario
 from mhandling.pipeline import RunModeError, run_scenario
 from mhandling.plans.plan import Action, ActionType
-from mhandling.sim.execution.executor import ExecutionError, Executor, _parts, _Queued
+from mhandling.sim.execution.dispatch import parts
+from mhandling.sim.execution.executor import ExecutionError, Executor
+from mhandling.sim.execution.tasks import Queued
 from mhandling.sim.scene.builder import build_scene
 
 
-def _q(kind: ActionType, ee: str, obj: str) -> _Queued:
-    return _Queued(Action(kind, ee, obj, "w"))
+def _q(kind: ActionType, ee: str, obj: str) -> Queued:
+    return Queued(Action(kind, ee, obj, "w"))
 
 
 def test_a_command_splits_into_hand_overs_that_share_nothing() -> None:
@@ -27,11 +29,11 @@ def test_a_command_splits_into_hand_overs_that_share_nothing() -> None:
     c = _q(ActionType.GRASP, "M2", "object2")
     d = _q(ActionType.UNGRASP, "KL", "object2")
     e = _q(ActionType.MOVE, "KL", "object3")  # KL again: joins the second hand-over
-    assert _parts((a, c, b, d, e)) == [(a, b), (c, d, e)]
+    assert parts((a, c, b, d, e)) == [(a, b), (c, d, e)]
     # an action linking two parts merges them, in the command's order
     f = _q(ActionType.MOVE, "KR", "object2")
-    assert _parts((a, c, b, f)) == [(a, c, b, f)]
-    assert _parts(()) == []
+    assert parts((a, c, b, f)) == [(a, c, b, f)]
+    assert parts(()) == []
 
 
 @functools.cache

@@ -11,7 +11,7 @@ import pytest
 
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import Scenario, load_scenario
-from mhandling.sim.execution import executor as execute
+from mhandling.sim.execution import traffic
 from mhandling.sim.execution.executor import (
     POS_TOLERANCE,
     ROT_TOLERANCE,
@@ -50,7 +50,7 @@ def test_a_motion_failure_ends_the_objects_handling(monkeypatch: pytest.MonkeyPa
     # alone in the queue, object1 is sent by M1 to the right exchange area, where M2 stays
     # parked at its home; with no room searched for M2 to give way, the base motion cannot be
     # planned and, with replanning off, the object's handling ends there
-    monkeypatch.setattr(execute, "PARK_RANGE", 0.05)
+    monkeypatch.setattr(traffic, "PARK_RANGE", 0.05)
     sc = _scenario()
     report = _run(dataclasses.replace(sc, objects=sc.objects[:1]), replan=False)
     assert report.delivered == ()

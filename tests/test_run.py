@@ -23,7 +23,7 @@ from mhandling.pipeline import (
     run_command,
     run_scenario,
 )
-from mhandling.sim.execution import executor as execute
+from mhandling.sim.execution import traffic
 from mhandling.sim.execution.executor import execute_kinematic
 from mhandling.sim.grasp.cartesian import plan_with_kinematics
 from mhandling.sim.video import VideoRecorder, expected_frames
@@ -126,7 +126,7 @@ def test_run_command_exits_1_when_an_object_is_not_delivered(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     # as in test_execute: with no room to give way, object1's base motion fails
-    monkeypatch.setattr(execute, "PARK_RANGE", 0.05)
+    monkeypatch.setattr(traffic, "PARK_RANGE", 0.05)
     path = tmp_path / "one.yaml"
     data = yaml.safe_load(bundled_scenarios()["two_arms_two_mobiles"].read_text())
     data["objects"] = data["objects"][:1]

@@ -104,35 +104,44 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from functools import partial
 
 import mujoco
 import numpy as np
 
-from mhandling.errors import MhandlingError
-from mhandling.planning.domain import Arc, Domain, ObjectSpec, State
+from mhandling.planning.domain import Domain, State
 from mhandling.plans.commands import step_actions, with_steps
-from mhandling.plans.plan import Action, ActionType, Command, Plan, Step, holds_of
+from mhandling.plans.plan import Action, ActionType, Plan, Step, holds_of
 from mhandling.sim.collision import PENETRATION, ContactRule
+from mhandling.sim.execution.dispatch import DISPATCH, Dispatcher
 from mhandling.sim.execution.failures import FailureInjector, FailureRule, check_rules
+from mhandling.sim.execution.replan import DomainReplanner, Failure, Replanner, Replanning
+from mhandling.sim.execution.report import (
+    POS_TOLERANCE,
+    ROT_TOLERANCE,
+    ExecutedAction,
+    Interval,
+    ObjectResult,
+    ParkingMove,
+    Replan,
+    RunReport,
+    StepDone,
+    intervals,
+)
+from mhandling.sim.execution.tasks import ExecutionError, Queued, Task
+from mhandling.sim.execution.traffic import Traffic, base_joints
 from mhandling.sim.grasp.cartesian import (
     KinematicChecker,
-    Pose,
     StepConversion,
     convert_step,
     domain_of,
     goal_pose,
     grasp_point,
 )
-from mhandling.sim.kinematics.ik import PENETRATION as MOTION_PENETRATION
 from mhandling.sim.motion.planning import (
-    BASE_HEADROOM,
     JointPath,
     MotionError,
-    OccupancyGrid,
-    Trajectory,
-    base_footprint,
     plan_arm,
     plan_base,
     time_parameterize,
@@ -141,10 +150,26 @@ from mhandling.sim.scene.builder import Scene, geom_entity
 from mhandling.sim.worlds.kinematic import KinematicWorld
 from mhandling.sim.worlds.protocol import World
 
-#: a delivered object is within this distance [m] of its goal pose
-POS_TOLERANCE = 0.02
-#: and within this angle [rad] of its goal orientation
-ROT_TOLERANCE = math.radians(5.0)
+#: the executor's names, with those of its parts that the old path ``mhandling.sim.execute``
+#: offered
+__all__ = [
+    "DISPATCH",
+    "PENETRATION",
+    "POS_TOLERANCE",
+    "ROT_TOLERANCE",
+    "WAIT_LIMIT",
+    "ExecutedAction",
+    "ExecutionError",
+    "Executor",
+    "Interval",
+    "ObjectResult",
+    "ParkingMove",
+    "Replan",
+    "RunReport",
+    "StepDone",
+    "execute_kinematic",
+]
+
 #: joint changes below this [rad or m] need no motion
 SAME_Q = 1e-4
 #: base moves shorter than this [m or rad] go straight, unplanned (a robot that drifted off
@@ -152,8 +177,6 @@ SAME_Q = 1e-4
 NUDGE = 0.01
 #: motion errors that a move waits out when only movers cause them (:meth:`Executor._blocked`)
 BLOCKED_CAUSES = ("the goal", "the start pose")
-#: how the commands of a plan are dispatched (see :class:`Executor`)
-DISPATCH = ("commands", "dependencies")
 #: handling time [s] of a grasp or ungrasp whose arc has no duration
 DEFAULT_HANDLING = 1.0
 #: a move whose goal is taken by a robot or an object that will move away waits, trying again
@@ -161,262 +184,9 @@ DEFAULT_HANDLING = 1.0
 WAIT_STEP = 0.5
 #: ... for at most this long [s] before it fails
 WAIT_LIMIT = 120.0
-#: an idle arm whose tcp is this close [m] to the workspace another arm moves to goes home
-ARM_CLEARANCE = 0.15
-#: replans per run at most (each removes at least one arc, so this only bounds the work)
-MAX_REPLANS = 50
-
-#: distance [m] a parked mobile robot keeps from the goal footprint of the robot it gives way to
-#: and from the workspaces other end-effectors are heading to
-PARK_CLEARANCE = 0.3
-#: radial step [m] of the search for a parking pose
-PARK_STEP = 0.1
-#: how far [m] from where it stands a parking pose is searched
-PARK_RANGE = 3.0
-#: directions tried on each ring of the search
-PARK_DIRECTIONS = 16
-
-#: ``(object, start, end)`` [s]; ``end`` is ``inf`` for an object's goal holder
-Interval = tuple[str, float, float]
-
-
-class ExecutionError(MhandlingError):
-    """A step cannot be started (its end-effectors are busy, or it does not leave the object's
-    current state)."""
-
-
-@dataclass(frozen=True)
-class ObjectResult:
-    """What became of one object.
-
-    Attributes:
-        name: The object.
-        delivered: Its handling finished and it is at its goal within the tolerances.
-        pose: Its final pose.
-        position_error: Distance to its goal pose [m].
-        orientation_error: Angle to its goal orientation [rad].
-        delivered_at: When its last action ended [s], or None when it failed.
-        failure: Why its handling ended early ("" when it did not).
-    """
-
-    name: str
-    delivered: bool
-    pose: Pose
-    position_error: float
-    orientation_error: float
-    delivered_at: float | None
-    failure: str = ""
-
-
-@dataclass(frozen=True)
-class ParkingMove:
-    """An idle mobile robot's move out of another one's way (see the module docstring).
-
-    Attributes:
-        ee: The idle mobile robot.
-        for_ee: The mobile robot whose goal it stood on.
-        start: When it started driving [s].
-        end: When it was parked [s].
-        start_pose: Its base ``(x [m], y [m], yaw [rad])`` before.
-        pose: Its parking pose.
-    """
-
-    ee: str
-    for_ee: str
-    start: float
-    end: float
-    start_pose: tuple[float, float, float]
-    pose: tuple[float, float, float]
-
-    def __str__(self) -> str:
-        x, y, yaw = self.pose
-        return (
-            f"{self.ee} gives way to {self.for_ee}: {self.start:.2f}-{self.end:.2f} s to "
-            f"({x:.2f} m, {y:.2f} m, {math.degrees(yaw):.0f}°)"
-        )
-
-
-@dataclass(frozen=True)
-class Replan:
-    """One replanning after a failed motion (Algorithm 2).
-
-    Attributes:
-        t: When it was done [s] (after the running actions ended).
-        kind: ``"local"`` or ``"global"``.
-        object: The object whose motion failed.
-        cause: The failure.
-        ok: Whether it found a path for the failed object.
-        objects: The objects it planned.
-        makespan: The new plan's makespan from ``t`` [s].
-        reason: Why it found no path ("" when it did).
-    """
-
-    t: float
-    kind: str
-    object: str
-    cause: str
-    ok: bool
-    objects: tuple[str, ...]
-    makespan: float
-    reason: str = ""
-
-    def __str__(self) -> str:
-        what = "found a path" if self.ok else f"found no path: {self.reason}"
-        return f"{self.kind} replan for {self.object} at {self.t:.2f} s {what} ({self.cause})"
-
-
-@dataclass(frozen=True)
-class ExecutedAction:
-    """An action as executed: when it started and ended [s], whether it was skipped."""
-
-    action: Action
-    start: float
-    end: float
-    skipped: bool = False
-
-
-@dataclass(frozen=True)
-class StepDone:
-    """A step started with :meth:`Executor.start_step` that has ended.
-
-    Attributes:
-        object: The object.
-        step: The step with its executed start and end [s].
-        ok: Whether it was carried out (False: a motion failed; the object stays where it is).
-        failure: Why not.
-    """
-
-    object: str
-    step: Step
-    ok: bool
-    failure: str = ""
-
-
-@dataclass(frozen=True)
-class RunReport:
-    """The outcome of an execution.
-
-    Attributes:
-        executed_makespan: From the start of the first command to the last delivery [s].
-        objects: Per object of the plan (planned ones), its result.
-        planned_occupation: Per end-effector, the holds the plan puts on it (rule V2).
-        executed_occupation: Per end-effector, the holds as executed.
-        collisions: One line per colliding geom pair: first time, geoms, depth.
-        delivered: Names of the delivered objects, in plan order.
-        undelivered: The others.
-        pos_tolerance: Position tolerance of delivery [m].
-        rot_tolerance: Orientation tolerance of delivery [rad].
-        steps: Control steps simulated.
-        parking: The moves of idle mobile robots out of the way, in time order.
-        replans: The replannings, in time order.
-        actions: Every action started or skipped, in the order it started.
-        mode: The world's mode (``kinematic`` or ``physics``).
-    """
-
-    executed_makespan: float
-    objects: dict[str, ObjectResult]
-    planned_occupation: dict[str, tuple[Interval, ...]]
-    executed_occupation: dict[str, tuple[Interval, ...]]
-    collisions: tuple[str, ...]
-    delivered: tuple[str, ...]
-    undelivered: tuple[str, ...]
-    pos_tolerance: float = POS_TOLERANCE
-    rot_tolerance: float = ROT_TOLERANCE
-    steps: int = 0
-    parking: tuple[ParkingMove, ...] = ()
-    replans: tuple[Replan, ...] = ()
-    actions: tuple[ExecutedAction, ...] = ()
-    mode: str = "kinematic"
 
 
 # --------------------------------------------------------------------------- internals
-
-
-@dataclass
-class _Task:
-    """One action being executed."""
-
-    action: Action
-    step_index: int  # index of the object's step the action belongs to (-1: none)
-    start: float
-    duration: float
-    traj: Trajectory | None = None
-    qadr: tuple[int, ...] = ()
-    skipped: bool = False
-    parking: bool = False  #: an idle mobile robot's move out of the way (no plan action)
-    direct: bool = False  #: part of a step started with start_step
-    delay: float = 0.0  #: the trajectory starts this long [s] after the task (a retreat)
-
-    @property
-    def end(self) -> float:
-        return self.start + self.duration
-
-
-@dataclass(frozen=True)
-class _Queued:
-    """An action waiting for its end-effector: ``direct`` when it is part of a step started
-    with :meth:`Executor.start_step`, ``group`` the command it was dispatched with."""
-
-    action: Action
-    direct: bool = False
-    group: int = -1
-
-    @property
-    def k(self) -> int:
-        """The index of its step in its object's steps."""
-        if self.action.step is None:
-            raise ExecutionError(f"the action '{self.action}' does not know its step")
-        return self.action.step
-
-
-@dataclass
-class _Failure:
-    """A failed motion waiting for the running actions to end before replanning."""
-
-    object: str
-    step: Step
-    reason: str
-    rule: FailureRule | None
-
-
-def _moves_empty(a: Action) -> bool:
-    """Whether ``a`` is a move towards an object (queued after the same command's other
-    actions of its end-effector)."""
-    return a.type is ActionType.MOVE and not a.loaded
-
-
-def _base(ee: str) -> list[str]:
-    from mhandling.sim.scene import names
-
-    return names.base_joints(ee)
-
-
-def _intervals(holds: list) -> dict[str, list[Interval]]:
-    out: dict[str, list[Interval]] = {}
-    for h in holds:
-        out.setdefault(h.ee, []).append((h.object, float(h.start), float(h.end)))
-    return out
-
-
-def _parts(items: tuple[_Queued, ...]) -> list[tuple[_Queued, ...]]:
-    """``items`` (one command's actions) in groups linked by a shared end-effector or object,
-    in the order of their first action."""
-    groups: list[list[_Queued]] = []
-    keys: list[set[str]] = []
-    for q in items:
-        mine = {"ee:" + q.action.ee, "obj:" + q.action.object}
-        hit = [i for i, k in enumerate(keys) if k & mine]
-        if not hit:
-            groups.append([q])
-            keys.append(mine)
-            continue
-        first = hit[0]
-        groups[first].append(q)
-        keys[first] |= mine
-        for i in reversed(hit[1:]):  # q joins groups that were apart until now
-            groups[first] += groups.pop(i)
-            keys[first] |= keys.pop(i)
-    return [tuple(sorted(g, key=items.index)) for g in groups]
 
 
 # --------------------------------------------------------------------------- the executor
@@ -445,6 +215,9 @@ class Executor:
         on_step: Called as ``on_step(t, data)`` at ``t = 0`` and after every control step with
             positions computed (to record a video); it must not change ``data``.
         domain: The planning domain of the scene's scenario (default: built from it).
+        replanner: How Algorithm 2 plans again (default: a
+            :class:`~mhandling.sim.execution.replan.DomainReplanner` with ``planner`` and
+            ``checker``).
     """
 
     def __init__(
@@ -462,6 +235,7 @@ class Executor:
         progress: Callable[[float, str], None] | None = None,
         on_step: Callable[[float, mujoco.MjData], None] | None = None,
         domain: Domain | None = None,
+        replanner: Replanner | None = None,
     ) -> None:
         self.scene = scene
         self.dt = dt
@@ -469,12 +243,8 @@ class Executor:
         self.world: World = (
             world if world is not None else KinematicWorld(scene, scene.data_at_home())
         )
-        self.replanning = replan
         self.planner = planner
-        if dispatch not in DISPATCH:
-            raise ExecutionError(f"dispatch must be one of {', '.join(DISPATCH)}, not {dispatch!r}")
-        self.dispatch = dispatch
-        self._checker = checker
+        self.dispatcher = Dispatcher(dispatch, scene.end_effectors)
         self.progress = progress
         self.on_step = on_step
         self.domain = domain if domain is not None else domain_of(scene.scenario)
@@ -482,6 +252,10 @@ class Executor:
         self.convert: Callable[[str, Step], StepConversion] = (
             checker.convert if checker is not None else partial(convert_step, scene)
         )
+        if replanner is None:
+            replanner = DomainReplanner(scene, planner, checker)
+        self.replanner: Replanner = replanner
+        self.replanning = Replanning(self.domain, replanner, enabled=replan)
         rules = tuple(failures)
         check_rules(rules, self.domain)
         self.injector = FailureInjector(rules, seed)
@@ -500,22 +274,12 @@ class Executor:
         self.last_end: dict[str, float] = {}
         self.failed: dict[str, str] = {}
         # what runs and what waits
-        self.streams: list[deque[tuple[_Queued, ...]]] = []
-        self.queues: dict[str, deque[_Queued]] = {ee: deque() for ee in scene.end_effectors}
-        self.running: dict[str, _Task] = {}
-        self.moving: set[str] = set()
-        self.groups = 0  #: commands dispatched
+        self.running: dict[str, Task] = {}
         self.retry_at: dict[str, float] = {}  #: a blocked move tries again then [s]
         self.wait_since: dict[str, float] = {}  #: since when a blocked move waits [s]
-        self.radii: dict[str, float] = {}  #: footprint radii of mobile robots [m]
-        self.pending: _Failure | None = None
-        self.removed: dict[str, set[tuple[State, State]]] = {}
-        self.broken: set[str] = set()
         self.finished: list[StepDone] = []
-        self.history: dict[str, list[str]] = {}  #: per object, its failed motions
         # the record
-        self.parking: list[ParkingMove] = []
-        self.replans: list[Replan] = []
+        self.traffic = Traffic(self)
         self.actions: list[ExecutedAction] = []
         self.collisions: dict[tuple[str, str], str] = {}
         self.contact_rule = ContactRule(scene)
@@ -533,6 +297,21 @@ class Executor:
     def data(self) -> mujoco.MjData:
         return self.world.data
 
+    @property
+    def dispatch(self) -> str:
+        """How commands are dispatched (:data:`~mhandling.sim.execution.dispatch.DISPATCH`)."""
+        return self.dispatcher.rule
+
+    @property
+    def queues(self) -> dict[str, deque[Queued]]:
+        """Per end-effector, its dispatched actions in order."""
+        return self.dispatcher.queues
+
+    @property
+    def moving(self) -> set[str]:
+        """The end-effectors moving at the last dispatch."""
+        return self.dispatcher.moving
+
     def execute(self, plan: Plan) -> RunReport:
         """Run ``plan``'s commands to the end and report (the object of ``plan.commands``)."""
         plan = with_steps(self.domain, plan)
@@ -540,7 +319,7 @@ class Executor:
         for op in plan.planned:
             self.steps[op.name] = list(op.steps)
             self.progress_k[op.name] = 0
-        self.streams.append(self._stream(plan.commands, None))
+        self.dispatcher.add_plan(plan.commands, None)
         horizon = 10.0 * max(plan.makespan, 1.0) + 600.0
         while self._settle():
             if self.t > horizon:
@@ -574,7 +353,7 @@ class Executor:
             raise ExecutionError(f"{obj}: {', '.join(busy)} busy at {self.t:.2f} s")
         steps.append(timed)
         self.progress_k[obj] = k
-        self.streams.append(deque(tuple(_Queued(a, direct=True) for a in c) for c in cmds))
+        self.dispatcher.add_step(cmds)
         self._settle_instant()
 
     def run_until_step_done(self, until: float = math.inf) -> list[StepDone]:
@@ -622,7 +401,7 @@ class Executor:
         delivered = tuple(n for n, r in results.items() if r.delivered)
         undelivered = tuple(n for n, r in results.items() if not r.delivered)
         times = [r.delivered_at for r in results.values() if r.delivered_at is not None]
-        pl, ex = _intervals(planned), _intervals(executed)
+        pl, ex = intervals(planned), intervals(executed)
         return RunReport(
             executed_makespan=max(times, default=0.0),
             objects=results,
@@ -632,7 +411,7 @@ class Executor:
             delivered=delivered,
             undelivered=undelivered,
             steps=self.nsteps,
-            parking=tuple(self.parking),
+            parking=tuple(self.traffic.parking),
             replans=tuple(self.replans),
             actions=tuple(self.actions),
             mode=self.world.mode,
@@ -651,22 +430,14 @@ class Executor:
             self.progress(self.t, text)
 
     def _busy(self) -> set[str]:
-        return (
-            set(self.running)
-            | {ee for ee, q in self.queues.items() if q}
-            | {a.action.ee for s in self.streams for c in s for a in c}
-        )
+        return set(self.running) | self.dispatcher.busy()
 
     def _handled(self) -> set[str]:
         """The objects with an action running, queued or dispatched."""
-        return (
-            {task.action.object for task in self.running.values()}
-            | {x.action.object for q in self.queues.values() for x in q}
-            | {x.action.object for s in self.streams for c in s for x in c}
-        )
+        return {task.action.object for task in self.running.values()} | self.dispatcher.objects()
 
     def _waiting(self) -> bool:
-        return any(self.queues.values()) or any(self.streams) or self.pending is not None
+        return self.dispatcher.waiting() or self.replanning.pending is not None
 
     def _settle(self) -> bool:
         """Settle this instant; whether anything is left to do."""
@@ -684,17 +455,17 @@ class Executor:
                     del self.running[ee]
                     self._finish(task)
                     changed = True
-            if self.pending is not None and not self.running:
-                self._replan(self.pending)
+            if self.replanning.pending is not None and not self.running:
+                self._replan()
                 changed = True
-            if self.pending is None:
-                changed |= self._dispatch()
+            if self.replanning.pending is None:
+                changed |= self.dispatcher.dispatch(self.running)
             order = sorted(self.queues, key=lambda e: self.scene.end_effectors[e].active)
             for ee in order:  # mobile robots and pallets first, arms after
                 q = self.queues[ee]
                 if ee in self.running or not q or self._waits(q[0]):
                     continue
-                if self.pending is not None and not self._completes_transfer(q[0]):
+                if self.replanning.pending is not None and not self._completes_transfer(q[0]):
                     continue
                 if self.retry_at.get(ee, -1.0) > self.t + 1e-9:
                     continue
@@ -709,44 +480,7 @@ class Executor:
                 self._say(f"{'skip' if task.skipped else 'start'} {item.action}")
                 changed = True
 
-    def _dispatch(self) -> bool:
-        """Move the commands whose end-effectors are all free into the queues (a stream's
-        commands in order: a command is dispatched once the earlier ones have started)."""
-        changed = False
-        for stream in self.streams:
-            blocked_ees: set[str] = set()  # of earlier commands still waiting (dependencies)
-            blocked_objects: set[str] = set()
-            waiting: deque[tuple[_Queued, ...]] = deque()
-            while stream:
-                cmd = stream[0]
-                ees = {q.action.ee for q in cmd}
-                objs = {q.action.object for q in cmd}
-                if (
-                    ees & blocked_ees
-                    or objs & blocked_objects
-                    or any(ee in self.running or self.queues[ee] for ee in ees)
-                ):
-                    if self.dispatch == "commands":
-                        break
-                    blocked_ees |= ees
-                    blocked_objects |= objs
-                    waiting.append(stream.popleft())
-                    continue
-                self.groups += 1
-                # an end-effector lets go of what it holds before it moves empty towards its
-                # next object (the two share a command when that move takes no planned time)
-                for q in sorted(cmd, key=lambda q: _moves_empty(q.action)):
-                    self.queues[q.action.ee].append(replace(q, group=self.groups))
-                self.moving = {q.action.ee for q in cmd if q.action.type is ActionType.MOVE} | {
-                    ee for ee, task in self.running.items() if task.traj is not None
-                }
-                stream.popleft()
-                changed = True
-            stream.extendleft(reversed(waiting))
-        self.streams = [s for s in self.streams if s]
-        return changed
-
-    def _completes_transfer(self, item: _Queued) -> bool:
+    def _completes_transfer(self, item: Queued) -> bool:
         """Whether ``item`` is the other half of a transfer already started (it must start
         even while a failure waits for the line to stop)."""
         a = item.action
@@ -800,7 +534,7 @@ class Executor:
             self.convs[key] = self.convert(obj, self.steps[obj][k])
         return self.convs[key]
 
-    def _waits(self, item: _Queued) -> bool:
+    def _waits(self, item: Queued) -> bool:
         """Whether ``item`` must wait: for the end of its object's previous transfer (the
         giver's retreat included), or, an arm's move, for its transfer partner (a mobile robot
         or a pallet) to finish its move into place, or to start it when it is next in the
@@ -817,7 +551,7 @@ class Executor:
             return False
         if not self.scene.end_effectors[a.ee].active:
             return False
-        if self._arm_in_the_way(a, k):
+        if self.traffic.arm_in_the_way(a, k):
             return True
         step = self.steps[a.object][k]
         if not step.is_transition:
@@ -836,64 +570,7 @@ class Executor:
             and not self.scene.end_effectors[partner].active
         )
 
-    def _arm_in_the_way(self, a: Action, k: int) -> bool:
-        """Whether the goal of arm move ``a`` (step ``k``'s configuration) collides with another
-        arm where that one stands (at the motion planner's penetration). A busy one is waited
-        for; an idle one is first sent to its home configuration (the scene's ``home``
-        keyframe), a move out of the way like a mobile robot's parking, and waited for."""
-        conv = self._conv(a.object, k)
-        if not conv.ok:
-            return False
-        try:
-            cfg = conv.config(a.ee)
-        except KeyError:
-            return False
-        model, data = self.scene.model, self.world.data
-        view = mujoco.MjData(model)
-        view.qpos[:] = data.qpos
-        for i, v in zip(self._qadr(cfg.joints), cfg.q, strict=True):
-            view.qpos[i] = v
-        mujoco.mj_kinematics(model, view)
-        mujoco.mj_collision(model, view)
-        arms = {e for e, info in self.scene.end_effectors.items() if info.active}
-        blockers = set()
-        for i in range(view.ncon):
-            c = view.contact[i]
-            if c.dist >= -MOTION_PENETRATION:
-                continue
-            ea, eb = geom_entity(model, c.geom1), geom_entity(model, c.geom2)
-            for e, other in ((ea, eb), (eb, ea)):
-                if e == a.ee and other in arms and other != a.ee:
-                    blockers.add(other)
-        # an arm standing with its gripper in the workspace (grown by ARM_CLEARANCE) is in the
-        # way too, though the goal may just miss it: the path there would not
-        from mhandling.sim.scene import names
-
-        box = self.scene.scenario.workspace(a.workspace).box.grown(ARM_CLEARANCE)
-        step = self.steps[a.object][k]
-        partners = {step.source.ee, step.target.ee} if step.is_transition else {a.ee}
-        blockers -= partners  # the two arms of a hand-over are solved together
-        for other in arms - partners:
-            p = data.site(names.tcp_site(other)).xpos
-            if all(box.lo[i] <= p[i] <= box.hi[i] for i in range(3)):
-                blockers.add(other)
-        for other in sorted(blockers):
-            if other in self.running or self.queues.get(other):
-                continue  # busy: wait for it
-            joints = tuple(self.scene.end_effectors[other].joints)
-            qadr = self._qadr(joints)
-            q0 = self.world.joint_positions(qadr)
-            q1 = np.array([self.scene.home[i] for i in qadr])
-            try:
-                path = plan_arm(self.scene, data, other, q1, q_start=q0, seed=self.seed)
-            except MotionError:
-                return False  # the move itself fails and says why
-            traj = time_parameterize(JointPath(joints, path.waypoints))
-            self.running[other] = _Task(a, -1, self.t, traj.duration, traj, qadr, parking=True)
-            self._say(f"home {other} gives way to {a.ee}")
-        return bool(blockers)
-
-    def _start(self, item: _Queued) -> _Task | None:
+    def _start(self, item: Queued) -> Task | None:
         """Start ``item`` now; None when it is a move whose goal is taken by something that
         will move away (it waits, see :meth:`_blocked`)."""
         a, t = item.action, self.t
@@ -911,7 +588,7 @@ class Executor:
                 dur = step.end - step.start
                 dur = dur if dur > 0 else DEFAULT_HANDLING
                 self.transfer_times.setdefault((a.object, k), []).append(t)
-                task = _Task(a, k, t, dur, direct=item.direct)
+                task = Task(a, k, t, dur, direct=item.direct)
                 if a.type is ActionType.UNGRASP and self.scene.end_effectors[a.ee].active:
                     self._add_retreat(task)
                 return task
@@ -969,35 +646,27 @@ class Executor:
                 return False
         return True
 
-    def _skipped(self, item: _Queued) -> _Task:
+    def _skipped(self, item: Queued) -> Task:
         self.actions.append(ExecutedAction(item.action, self.t, self.t, skipped=True))
-        return _Task(item.action, -1, self.t, 0.0, skipped=True)
+        return Task(item.action, -1, self.t, 0.0, skipped=True)
 
-    def _fail(self, item: _Queued, k: int, reason: str, rule: FailureRule | None) -> None:
+    def _fail(self, item: Queued, k: int, reason: str, rule: FailureRule | None) -> None:
         """A motion of ``item`` failed: replan (plans), report the step (single steps), or
         end the object's handling."""
         a = item.action
         text = f"{a} at {self.t:.2f} s: {reason}"
         self._say(f"fail {text}")
         if item.direct:  # a single step: its other actions are dropped
-            for q in self.queues.values():
-                for x in [x for x in q if x.action.object == a.object and x.k == item.k]:
-                    q.remove(x)
-            self.streams = [
-                deque(c for c in s if not any(x.action.object == a.object for x in c))
-                for s in self.streams
-            ]
+            self.dispatcher.drop_step(a.object, item.k)
             step = self.steps[a.object][item.k]
             self.finished.append(StepDone(a.object, replace(step, end=self.t), False, text))
             return
-        if not self.replanning or k < 0 or len(self.replans) >= MAX_REPLANS:
+        if k < 0 or not self.replanning.note(
+            Failure(a.object, self.steps[a.object][k], text, rule)
+        ):
             self.failed[a.object] = text
-            return
-        self.history.setdefault(a.object, []).append(text)
-        if self.pending is None:
-            self.pending = _Failure(a.object, self.steps[a.object][k], text, rule)
 
-    def _add_retreat(self, task: _Task) -> None:
+    def _add_retreat(self, task: Task) -> None:
         """After its handling time, the releasing arm draws its gripper back along the
         conversion's retreat (backed off along the approach, then lifted, checked when
         converted: :attr:`~mhandling.sim.grasp.cartesian.StepConversion.retreat`), so that the
@@ -1014,14 +683,14 @@ class Executor:
         task.traj, task.qadr, task.delay = traj, qadr, task.duration
         task.duration += traj.duration
 
-    def _start_move(self, a: Action, k: int, step: Step, t: float, group: int = -1) -> _Task:
+    def _start_move(self, a: Action, k: int, step: Step, t: float, group: int = -1) -> Task:
         conv = self._conv(a.object, k)
         if not conv.ok:
             raise MotionError(a.ee, f"step not convertible: {conv.reason}")
         try:
             cfg = conv.config(a.ee)
         except KeyError:
-            return _Task(a, k, t, 0.0)  # nothing to move for this end-effector
+            return Task(a, k, t, 0.0)  # nothing to move for this end-effector
         info = self.scene.end_effectors[a.ee]
         joints = tuple(cfg.joints)
         qadr = self._qadr(joints)
@@ -1030,7 +699,7 @@ class Executor:
         if info.kind == "mobile" or joints[-1].endswith("base_yaw"):
             q1[2] = q0[2] + math.remainder(q1[2] - q0[2], 2 * math.pi)
         if float(np.max(np.abs(q1 - q0))) < SAME_Q:
-            return _Task(a, k, t, 0.0)
+            return Task(a, k, t, 0.0)
         holds = self.world.holder_of(a.object) == a.ee
         if info.active and not holds:  # physics: the fingers pass through
             self.world.approach(a.object, a.ee)
@@ -1046,249 +715,35 @@ class Executor:
                 seed=self.seed,
             )
             path = JointPath(joints, path.waypoints)
-        elif set(joints) == set(_base(a.ee)) and float(np.max(np.abs(q1 - q0))) < NUDGE:
+        elif set(joints) == set(base_joints(a.ee)) and float(np.max(np.abs(q1 - q0))) < NUDGE:
             path = JointPath(joints, np.vstack([q0, q1]))  # a nudge into place, no planning
-        elif set(joints) == set(_base(a.ee)):
-            q1 = np.array([q1[joints.index(j)] for j in _base(a.ee)])
-            self._check_heading(a.ee, q1)
-            view, exclude = self.base_view(a.ee, group)
+        elif set(joints) == set(base_joints(a.ee)):
+            q1 = np.array([q1[joints.index(j)] for j in base_joints(a.ee)])
+            self.traffic.check_heading(a.ee, q1)
+            view, exclude = self.traffic.base_view(a.ee, group)
             if not a.loaded:  # the object it goes to take will sit on its tray
                 exclude = (*exclude, a.object)
             try:
                 path = plan_base(self.scene, view, a.ee, q1, seed=self.seed, exclude=exclude)
             except MotionError as e:
-                idle = self.idle_blockers(a.ee, e)
+                idle = self.traffic.idle_blockers(a.ee, e)
                 if not idle:
                     raise
                 for other in idle:
-                    t = max(t, self.give_way(other, a, q1, view, exclude, t))
+                    t = max(t, self.traffic.give_way(other, a, q1, view, exclude, t))
                 path = plan_base(self.scene, view, a.ee, q1, seed=self.seed, exclude=exclude)
             order = [path.joints.index(j) for j in joints]
             path = JointPath(joints, path.waypoints[:, order])
         else:
             path = JointPath(joints, np.vstack([q0, q1]))
         traj = time_parameterize(path)
-        if set(joints) == set(_base(a.ee)):
-            self._check_crossing(a.ee, traj, qadr)
-        return _Task(a, k, t, traj.duration, traj, qadr)
-
-    # ---- mobile robots
-
-    def base_view(self, ee: str, group: int = -1) -> tuple[mujoco.MjData, tuple[str, ...]]:
-        """Where the scene stands for planning a base motion of ``ee``, and what to leave
-        out: a mobile robot already driving is an obstacle where it is halfway through its
-        drive (one giving way: where it parks); one about to drive in the same command
-        (``group``) is left out, and so are the objects on the trays of both and
-        of ``ee``."""
-        exclude = [o for o, h in self.world.holders.items() if h.ee == ee]
-        view = mujoco.MjData(self.scene.model)
-        view.qpos[:] = self.world.data.qpos
-        about = {
-            e
-            for e, q in self.queues.items()
-            if q and group >= 0 and q[0].group == group and q[0].action.type is ActionType.MOVE
-        }
-        driving = {e for e, task in self.running.items() if task.traj is not None}
-        for e in about | driving:
-            if e == ee or self.scene.end_effectors[e].kind != "mobile":
-                continue
-            task = self.running.get(e)
-            exclude += [o for o, h in self.world.holders.items() if h.ee == e]
-            if task is None or task.traj is None:
-                exclude.append(e)
-                continue
-            at = task.traj.sample((1.0 if task.parking else 0.5) * task.traj.duration)
-            for i, v in zip(task.qadr, at, strict=True):
-                view.qpos[i] = v
-        mujoco.mj_forward(self.scene.model, view)
-        return view, tuple(exclude)
-
-    def _radius(self, ee: str) -> float:
-        """The radius [m] of mobile robot ``ee``'s footprint."""
-        if ee not in self.radii:
-            fp = base_footprint(self.scene, self.world.data, ee, spacing=0.05)
-            self.radii[ee] = fp.radius
-        return self.radii[ee]
-
-    def _check_heading(self, ee: str, goal: np.ndarray) -> None:
-        """Refuse a base goal near where another mobile robot's running drive ends.
-
-        Raises:
-            MotionError: "the goal pose ..." naming that robot (so the move waits for it).
-        """
-        for e, task in self.running.items():
-            info = self.scene.end_effectors[e]
-            if e == ee or info.kind != "mobile" or task.traj is None or task.parking:
-                continue
-            end = task.traj.sample(task.traj.duration)
-            joints = list(task.traj.joints)
-            if not all(j in joints for j in _base(e)[:2]):
-                continue
-            xy = np.array([end[joints.index(j)] for j in _base(e)[:2]])
-            if float(np.linalg.norm(xy - goal[:2])) < self._radius(ee) + self._radius(e):
-                raise MotionError(
-                    ee,
-                    f"the goal pose ({goal[0]:.2f} m, {goal[1]:.2f} m) is where {e} is heading",
-                    (e,),
-                )
-
-    def _check_crossing(self, ee: str, traj: Trajectory, qadr: tuple[int, ...]) -> None:
-        """Refuse a drive of mobile robot ``ee`` starting now along ``traj`` (joints at
-        ``qadr``) that would meet another mobile robot on its running drive: both are sampled
-        every control step while both drive, their bodies checked for contacts deeper than
-        :data:`PENETRATION` (the run's own check). Its path was planned against where that
-        robot stands halfway (:meth:`base_view`), not against its motion.
-
-        Raises:
-            MotionError: "the goal pose ..." naming that robot (so the move waits for it).
-        """
-        model = self.scene.model
-        view: mujoco.MjData | None = None
-        for e, task in self.running.items():
-            info = self.scene.end_effectors[e]
-            if e == ee or info.kind != "mobile" or task.traj is None:
-                continue
-            if view is None:
-                view = mujoco.MjData(model)
-                view.qpos[:] = self.world.data.qpos
-            mine, theirs = list(qadr), list(task.qadr)
-            for s in np.arange(0.0, min(traj.duration, task.end - self.t) + 1e-9, self.dt):
-                view.qpos[mine] = traj.sample(float(s))
-                view.qpos[theirs] = task.traj.sample(float(self.t + s - task.start - task.delay))
-                mujoco.mj_kinematics(model, view)
-                mujoco.mj_collision(model, view)
-                for i in range(view.ncon):
-                    c = view.contact[i]
-                    pair = {geom_entity(model, c.geom1), geom_entity(model, c.geom2)}
-                    if c.dist < -PENETRATION and pair == {ee, e}:
-                        raise MotionError(
-                            ee,
-                            f"the goal pose is reached only across {e}'s drive "
-                            f"(they would meet in {s:.2f} s)",
-                            (e,),
-                        )
-
-    def idle(self, ee: str) -> bool:
-        """Whether mobile robot ``ee`` has no running and no queued action."""
-        info = self.scene.end_effectors.get(ee)
-        return (
-            info is not None
-            and info.kind == "mobile"
-            and ee not in self.running
-            and ee not in self.moving
-            and not self.queues.get(ee)
-        )
-
-    def idle_blockers(self, ee: str, error: MotionError) -> list[str]:
-        """The idle mobile robots on which the goal of ``ee``'s base motion failed."""
-        if not error.cause.startswith("the goal pose"):
-            return []
-        return [c for c in error.contacts if c != ee and self.idle(c)]
-
-    def give_way(
-        self,
-        ee: str,
-        a: Action,
-        goal: np.ndarray,
-        view: mujoco.MjData,
-        exclude: tuple[str, ...],
-        t: float,
-    ) -> float:
-        """Start the move of idle mobile robot ``ee`` to a parking pose out of the way of
-        ``a.ee``'s base motion to ``goal`` (see the module docstring), put it there in
-        ``view``, and return when it is parked [s].
-
-        Raises:
-            MotionError: No parking pose found.
-        """
-        scene, model = self.scene, self.scene.model
-        joints = tuple(_base(ee))
-        qadr = self._qadr(joints)
-        q0 = np.array([view.qpos[i] for i in qadr])
-        carried = tuple(o for o, h in self.world.holders.items() if h.ee == ee)
-        resolution = 0.05
-        spacing = resolution / math.sqrt(2)
-        fp = base_footprint(scene, view, ee, spacing=spacing)
-        grid = OccupancyGrid.from_scene(
-            scene,
-            view,
-            resolution=resolution,
-            exclude=(ee, *carried, *exclude),
-            z_band=(0.0, fp.height + BASE_HEADROOM),
-        )
-        # keep-out boxes (x0, y0, x1, y1): the waiting robot's goal footprint and the
-        # workspaces other end-effectors are heading to
-        c = PARK_CLEARANCE
-        pts = base_footprint(scene, view, a.ee, spacing=spacing).at(*goal)
-        boxes = [(*(pts.min(axis=0) - c), *(pts.max(axis=0) + c))]
-        heading = {a.workspace}
-        for e, task in self.running.items():
-            if e != ee and not task.parking and not task.skipped:
-                heading.add(task.action.workspace)
-        for e, queued in self.queues.items():
-            if e != ee:
-                heading |= {x.action.workspace for x in queued}
-        for w in sorted(heading):
-            box = scene.scenario.workspace(w).box
-            boxes.append((box.lo[0] - c, box.lo[1] - c, box.hi[0] + c, box.hi[1] + c))
-        keep_out = np.array(boxes)
-
-        def clear(p: np.ndarray) -> bool:
-            inside = (
-                (p[:, None, 0] >= keep_out[None, :, 0])
-                & (p[:, None, 1] >= keep_out[None, :, 1])
-                & (p[:, None, 0] <= keep_out[None, :, 2])
-                & (p[:, None, 1] <= keep_out[None, :, 3])
-            )
-            return not bool(inside.any())
-
-        tried = 0
-        for r in np.arange(PARK_STEP, PARK_RANGE + 1e-9, PARK_STEP):
-            for d in range(PARK_DIRECTIONS):
-                ang = 2 * math.pi * d / PARK_DIRECTIONS
-                x, y = q0[0] + r * math.cos(ang), q0[1] + r * math.sin(ang)
-                for yaw in (q0[2], q0[2] + 0.5 * math.pi, q0[2] - 0.5 * math.pi):
-                    p = fp.at(x, y, yaw)
-                    if not (grid.free(p) and clear(p)):
-                        continue
-                    tried += 1
-                    q = np.array([x, y, yaw])
-                    try:
-                        path = plan_base(scene, view, ee, q, seed=self.seed, grid=grid)
-                        parked = mujoco.MjData(model)
-                        parked.qpos[:] = view.qpos
-                        for i, v in zip(qadr, q, strict=True):
-                            parked.qpos[i] = v
-                        mujoco.mj_forward(model, parked)
-                        plan_base(scene, parked, a.ee, goal, seed=self.seed, exclude=exclude)
-                    except MotionError:
-                        if tried >= 20:
-                            raise MotionError(
-                                ee, f"no parking pose out of {a.ee}'s way ({tried} tried)"
-                            ) from None
-                        continue
-                    traj = time_parameterize(path)
-                    own = Action(ActionType.MOVE, ee, "", "", t, t)  # in no plan
-                    task = _Task(own, -1, t, traj.duration, traj, qadr, parking=True)
-                    self.running[ee] = task
-                    view.qpos[:] = parked.qpos
-                    mujoco.mj_forward(model, view)
-                    move = ParkingMove(
-                        ee,
-                        a.ee,
-                        t,
-                        task.end,
-                        (float(q0[0]), float(q0[1]), float(q0[2])),
-                        (float(x), float(y), float(path.goal[2])),
-                    )
-                    self.parking.append(move)
-                    self._say(f"park {move}")
-                    return task.end
-        raise MotionError(ee, f"no parking pose out of {a.ee}'s way within {PARK_RANGE:g} m")
+        if set(joints) == set(base_joints(a.ee)):
+            self.traffic.check_crossing(a.ee, traj, qadr)
+        return Task(a, k, t, traj.duration, traj, qadr)
 
     # ---- ends of actions
 
-    def _finish(self, task: _Task) -> None:
+    def _finish(self, task: Task) -> None:
         if task.parking or task.skipped:
             return
         a, k = task.action, task.step_index
@@ -1311,7 +766,7 @@ class Executor:
         self.transfer_times[(a.object, k)].append(task.end)
         self._transfer(task, task.end)
 
-    def _transfer(self, task: _Task, end: float) -> None:
+    def _transfer(self, task: Task, end: float) -> None:
         """The object of transfer action ``task`` changes holder at ``end`` [s] (once per
         transfer): when its first action ends, or when a releasing arm's handling time is
         over and its retreat begins (the object stays behind)."""
@@ -1344,122 +799,39 @@ class Executor:
 
     @property
     def checker(self) -> KinematicChecker:
-        if self._checker is None:
-            from mhandling.sim.grasp.cartesian import make_checker
+        """The kinematic checker of the default replanner."""
+        if not isinstance(self.replanner, DomainReplanner):
+            raise ExecutionError("the executor's replanner has no kinematic checker")
+        return self.replanner.kinematic_checker()
 
-            self._checker = make_checker(self.scene)
-        return self._checker
+    @property
+    def replans(self) -> list[Replan]:
+        return self.replanning.records
 
-    def _usable(self, spec: ObjectSpec) -> list[Arc]:
-        """The arcs of ``spec`` that no failure has removed."""
-        removed = self.removed.get(spec.name, set())
-        return [
-            a
-            for a in spec.arcs
-            if (a.source, a.target) not in removed
-            and a.source.ee not in self.broken
-            and a.target.ee not in self.broken
-        ]
-
-    def _plan_remaining(
-        self, names: list[str], arcs: Callable[[ObjectSpec], list[Arc]]
-    ) -> Plan | None:
-        """Plan ``names`` from their current states with the arcs ``arcs`` gives, from now."""
-        from mhandling.planning.planner import plan_domain
-
-        objects = [
-            replace(
-                self.domain.object(n),
-                release=0.0,
-                initial=self.state[n],
-                arcs=tuple(arcs(self.domain.object(n))),
-            )
-            for n in names
-        ]
-        ees = tuple(
-            replace(e, home=self.ee_ws.get(e.name)) if e.movable else e
-            for e in self.domain.end_effectors
-        )
-        domain = Domain(self.domain.scenario, ees, self.domain.workspaces, tuple(objects))
-        try:
-            return plan_domain(domain, self.planner, checker=self.checker)
-        except MhandlingError as e:
-            self._say(f"replan failed: {e}")
-            return None
-
-    def _replan(self, failure: _Failure) -> None:
-        """Algorithm 2: local, then global replanning after ``failure`` (module docstring)."""
-        self.pending = None
-        obj = failure.object
-        self.removed.setdefault(obj, set()).add(failure.step.key)
-        if failure.rule is not None and failure.rule.breaks_ee and failure.rule.ee:
-            self.broken.add(failure.rule.ee)
+    def _replan(self) -> None:
+        """Algorithm 2 (:mod:`mhandling.sim.execution.replan`); the new plan's commands
+        replace the remaining ones."""
         names = [
             o.name
             for o in self.domain.objects
             if o.name in self.steps and o.name not in self.failed and self.state[o.name] != o.goal
         ]
         rest = {n: self.steps[n][self.progress_k[n] :] for n in names}
-        same = {s.source.ee for s in rest[obj]} | {s.target.ee for s in rest[obj]}
-
-        def local(spec: ObjectSpec) -> list[Arc]:
-            if spec.name == obj:
-                return [a for a in self._usable(spec) if {a.source.ee, a.target.ee} <= same]
-            keys = {s.key for s in rest[spec.name]}
-            return [a for a in spec.arcs if (a.source, a.target) in keys]
-
-        plan = None
-        for kind, arcs in (("local", local), ("global", self._usable)):
-            plan = self._plan_remaining(names, arcs)
-            ok = plan is not None and obj in {o.name for o in plan.planned}
-            reason = ""
-            if plan is not None and not ok:
-                reason = plan.object(obj).reason or "skipped"
-            elif plan is None:
-                reason = "the planner failed"
-            self.replans.append(
-                Replan(
-                    self.t,
-                    kind,
-                    obj,
-                    failure.reason,
-                    ok,
-                    tuple(names),
-                    plan.makespan if plan is not None and ok else math.inf,
-                    reason,
-                )
-            )
-            self._say(str(self.replans[-1]))
-            if ok:
-                break
-        for q in self.queues.values():
-            q.clear()
-        self.streams = []
+        outcome = self.replanning.replan(self.t, rest, self.state, self.ee_ws, self._say)
+        plan = outcome.plan
+        self.dispatcher.clear()
         self.convs.clear()
         self.done_transfer.clear()
         self.transfer_times.clear()
         planned = {o.name: o for o in plan.planned} if plan is not None else {}
-        for n in names:
+        for n in outcome.names:
             if n in planned:
                 self.steps[n] = list(planned[n].steps)
                 self.progress_k[n] = 0
             else:
-                why = "no path after replanning" if n == obj else "skipped by the replan"
-                self.failed[n] = "; ".join([*self.history.get(n, []), why])
+                self.failed[n] = outcome.failed[n]
         if plan is not None:
-            self.streams.append(self._stream(plan.commands, set(planned)))
-
-    def _stream(
-        self, commands: Iterable[Command], objects: set[str] | None
-    ) -> deque[tuple[_Queued, ...]]:
-        """The queued form of a plan's ``commands`` (their actions on ``objects`` only, when
-        given), split into independent parts when dispatching by dependencies."""
-        out: deque[tuple[_Queued, ...]] = deque()
-        for c in commands:
-            items = tuple(_Queued(a) for a in c.actions if objects is None or a.object in objects)
-            parts = _parts(items) if self.dispatch == "dependencies" else [items]
-            out.extend(p for p in parts if p)
-        return out
+            self.dispatcher.add_plan(plan.commands, set(planned))
 
 
 # --------------------------------------------------------------------------- public

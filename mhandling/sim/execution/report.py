@@ -1,0 +1,173 @@
+"""What an execution reports: :class:`RunReport` and its parts (per object, per action, the
+parking moves and the replans).
+
+Times in seconds, lengths in metres, angles in radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from mhandling.plans.plan import Action, Step
+from mhandling.sim.grasp.cartesian import Pose
+
+#: a delivered object is within this distance [m] of its goal pose
+POS_TOLERANCE = 0.02
+#: and within this angle [rad] of its goal orientation
+ROT_TOLERANCE = math.radians(5.0)
+
+#: ``(object, start, end)`` [s]; ``end`` is ``inf`` for an object's goal holder
+Interval = tuple[str, float, float]
+
+
+def intervals(holds: list) -> dict[str, list[Interval]]:
+    """Per end-effector, the intervals of ``holds`` (:class:`~mhandling.planning.timeline.Hold`)."""
+    out: dict[str, list[Interval]] = {}
+    for h in holds:
+        out.setdefault(h.ee, []).append((h.object, float(h.start), float(h.end)))
+    return out
+
+
+@dataclass(frozen=True)
+class ObjectResult:
+    """What became of one object.
+
+    Attributes:
+        name: The object.
+        delivered: Its handling finished and it is at its goal within the tolerances.
+        pose: Its final pose.
+        position_error: Distance to its goal pose [m].
+        orientation_error: Angle to its goal orientation [rad].
+        delivered_at: When its last action ended [s], or None when it failed.
+        failure: Why its handling ended early ("" when it did not).
+    """
+
+    name: str
+    delivered: bool
+    pose: Pose
+    position_error: float
+    orientation_error: float
+    delivered_at: float | None
+    failure: str = ""
+
+
+@dataclass(frozen=True)
+class ParkingMove:
+    """An idle mobile robot's move out of another one's way (see the module docstring).
+
+    Attributes:
+        ee: The idle mobile robot.
+        for_ee: The mobile robot whose goal it stood on.
+        start: When it started driving [s].
+        end: When it was parked [s].
+        start_pose: Its base ``(x [m], y [m], yaw [rad])`` before.
+        pose: Its parking pose.
+    """
+
+    ee: str
+    for_ee: str
+    start: float
+    end: float
+    start_pose: tuple[float, float, float]
+    pose: tuple[float, float, float]
+
+    def __str__(self) -> str:
+        x, y, yaw = self.pose
+        return (
+            f"{self.ee} gives way to {self.for_ee}: {self.start:.2f}-{self.end:.2f} s to "
+            f"({x:.2f} m, {y:.2f} m, {math.degrees(yaw):.0f}°)"
+        )
+
+
+@dataclass(frozen=True)
+class Replan:
+    """One replanning after a failed motion (Algorithm 2).
+
+    Attributes:
+        t: When it was done [s] (after the running actions ended).
+        kind: ``"local"`` or ``"global"``.
+        object: The object whose motion failed.
+        cause: The failure.
+        ok: Whether it found a path for the failed object.
+        objects: The objects it planned.
+        makespan: The new plan's makespan from ``t`` [s].
+        reason: Why it found no path ("" when it did).
+    """
+
+    t: float
+    kind: str
+    object: str
+    cause: str
+    ok: bool
+    objects: tuple[str, ...]
+    makespan: float
+    reason: str = ""
+
+    def __str__(self) -> str:
+        what = "found a path" if self.ok else f"found no path: {self.reason}"
+        return f"{self.kind} replan for {self.object} at {self.t:.2f} s {what} ({self.cause})"
+
+
+@dataclass(frozen=True)
+class ExecutedAction:
+    """An action as executed: when it started and ended [s], whether it was skipped."""
+
+    action: Action
+    start: float
+    end: float
+    skipped: bool = False
+
+
+@dataclass(frozen=True)
+class StepDone:
+    """A step started with :meth:`Executor.start_step` that has ended.
+
+    Attributes:
+        object: The object.
+        step: The step with its executed start and end [s].
+        ok: Whether it was carried out (False: a motion failed; the object stays where it is).
+        failure: Why not.
+    """
+
+    object: str
+    step: Step
+    ok: bool
+    failure: str = ""
+
+
+@dataclass(frozen=True)
+class RunReport:
+    """The outcome of an execution.
+
+    Attributes:
+        executed_makespan: From the start of the first command to the last delivery [s].
+        objects: Per object of the plan (planned ones), its result.
+        planned_occupation: Per end-effector, the holds the plan puts on it (rule V2).
+        executed_occupation: Per end-effector, the holds as executed.
+        collisions: One line per colliding geom pair: first time, geoms, depth.
+        delivered: Names of the delivered objects, in plan order.
+        undelivered: The others.
+        pos_tolerance: Position tolerance of delivery [m].
+        rot_tolerance: Orientation tolerance of delivery [rad].
+        steps: Control steps simulated.
+        parking: The moves of idle mobile robots out of the way, in time order.
+        replans: The replannings, in time order.
+        actions: Every action started or skipped, in the order it started.
+        mode: The world's mode (``kinematic`` or ``physics``).
+    """
+
+    executed_makespan: float
+    objects: dict[str, ObjectResult]
+    planned_occupation: dict[str, tuple[Interval, ...]]
+    executed_occupation: dict[str, tuple[Interval, ...]]
+    collisions: tuple[str, ...]
+    delivered: tuple[str, ...]
+    undelivered: tuple[str, ...]
+    pos_tolerance: float = POS_TOLERANCE
+    rot_tolerance: float = ROT_TOLERANCE
+    steps: int = 0
+    parking: tuple[ParkingMove, ...] = ()
+    replans: tuple[Replan, ...] = ()
+    actions: tuple[ExecutedAction, ...] = ()
+    mode: str = "kinematic"

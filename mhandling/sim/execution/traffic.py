@@ -1,0 +1,340 @@
+"""Traffic: who gives way to whom (see docs/execution.md).
+
+:class:`Traffic` keeps moves from meeting: an idle arm in the way of another arm's move goes
+home first; an idle mobile robot standing on another one's goal drives to a parking pose of its
+own (:class:`~mhandling.sim.execution.report.ParkingMove`); a mobile robot's drive waits for
+another one's running drive that it would meet or that ends at its goal. It owns the parking
+record and the footprint radii; the rest it reads from its executor.
+
+Times in seconds, lengths in metres, angles in radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+from mhandling.plans.plan import Action, ActionType
+from mhandling.sim.collision import PENETRATION
+from mhandling.sim.execution.report import ParkingMove
+from mhandling.sim.execution.tasks import Task
+from mhandling.sim.kinematics.ik import PENETRATION as MOTION_PENETRATION
+from mhandling.sim.motion.planning import (
+    BASE_HEADROOM,
+    JointPath,
+    MotionError,
+    OccupancyGrid,
+    Trajectory,
+    base_footprint,
+    plan_arm,
+    plan_base,
+    time_parameterize,
+)
+from mhandling.sim.scene import names
+from mhandling.sim.scene.builder import geom_entity
+
+if TYPE_CHECKING:
+    from mhandling.sim.execution.executor import Executor
+
+#: an idle arm whose tcp is this close [m] to the workspace another arm moves to goes home
+ARM_CLEARANCE = 0.15
+#: distance [m] a parked mobile robot keeps from the goal footprint of the robot it gives way to
+#: and from the workspaces other end-effectors are heading to
+PARK_CLEARANCE = 0.3
+#: radial step [m] of the search for a parking pose
+PARK_STEP = 0.1
+#: how far [m] from where it stands a parking pose is searched
+PARK_RANGE = 3.0
+#: directions tried on each ring of the search
+PARK_DIRECTIONS = 16
+
+
+def base_joints(ee: str) -> list[str]:
+    """The base joints ``x, y, yaw`` of mobile robot ``ee``."""
+    return names.base_joints(ee)
+
+
+@dataclass
+class Traffic:
+    """Give-way, crossings and parking for the moves of ``ex`` (see the module docstring).
+
+    Attributes:
+        ex: The executor whose moves it orders.
+        parking: The parking moves so far, in time order.
+        radii: Footprint radii of mobile robots [m].
+    """
+
+    ex: Executor
+    parking: list[ParkingMove] = field(default_factory=list)
+    radii: dict[str, float] = field(default_factory=dict)
+
+    def arm_in_the_way(self, a: Action, k: int) -> bool:
+        """Whether the goal of arm move ``a`` (step ``k``'s configuration) collides with another
+        arm where that one stands (at the motion planner's penetration). A busy one is waited
+        for; an idle one is first sent to its home configuration (the scene's ``home``
+        keyframe), a move out of the way like a mobile robot's parking, and waited for."""
+        conv = self.ex._conv(a.object, k)
+        if not conv.ok:
+            return False
+        try:
+            cfg = conv.config(a.ee)
+        except KeyError:
+            return False
+        model, data = self.ex.scene.model, self.ex.world.data
+        view = mujoco.MjData(model)
+        view.qpos[:] = data.qpos
+        for i, v in zip(self.ex._qadr(cfg.joints), cfg.q, strict=True):
+            view.qpos[i] = v
+        mujoco.mj_kinematics(model, view)
+        mujoco.mj_collision(model, view)
+        arms = {e for e, info in self.ex.scene.end_effectors.items() if info.active}
+        blockers = set()
+        for i in range(view.ncon):
+            c = view.contact[i]
+            if c.dist >= -MOTION_PENETRATION:
+                continue
+            ea, eb = geom_entity(model, c.geom1), geom_entity(model, c.geom2)
+            for e, other in ((ea, eb), (eb, ea)):
+                if e == a.ee and other in arms and other != a.ee:
+                    blockers.add(other)
+        # an arm standing with its gripper in the workspace (grown by ARM_CLEARANCE) is in the
+        # way too, though the goal may just miss it: the path there would not
+        box = self.ex.scene.scenario.workspace(a.workspace).box.grown(ARM_CLEARANCE)
+        step = self.ex.steps[a.object][k]
+        partners = {step.source.ee, step.target.ee} if step.is_transition else {a.ee}
+        blockers -= partners  # the two arms of a hand-over are solved together
+        for other in arms - partners:
+            p = data.site(names.tcp_site(other)).xpos
+            if all(box.lo[i] <= p[i] <= box.hi[i] for i in range(3)):
+                blockers.add(other)
+        for other in sorted(blockers):
+            if other in self.ex.running or self.ex.queues.get(other):
+                continue  # busy: wait for it
+            joints = tuple(self.ex.scene.end_effectors[other].joints)
+            qadr = self.ex._qadr(joints)
+            q0 = self.ex.world.joint_positions(qadr)
+            q1 = np.array([self.ex.scene.home[i] for i in qadr])
+            try:
+                path = plan_arm(self.ex.scene, data, other, q1, q_start=q0, seed=self.ex.seed)
+            except MotionError:
+                return False  # the move itself fails and says why
+            traj = time_parameterize(JointPath(joints, path.waypoints))
+            self.ex.running[other] = Task(a, -1, self.ex.t, traj.duration, traj, qadr, parking=True)
+            self.ex._say(f"home {other} gives way to {a.ee}")
+        return bool(blockers)
+
+    def base_view(self, ee: str, group: int = -1) -> tuple[mujoco.MjData, tuple[str, ...]]:
+        """Where the scene stands for planning a base motion of ``ee``, and what to leave
+        out: a mobile robot already driving is an obstacle where it is halfway through its
+        drive (one giving way: where it parks); one about to drive in the same command
+        (``group``) is left out, and so are the objects on the trays of both and
+        of ``ee``."""
+        exclude = [o for o, h in self.ex.world.holders.items() if h.ee == ee]
+        view = mujoco.MjData(self.ex.scene.model)
+        view.qpos[:] = self.ex.world.data.qpos
+        about = {
+            e
+            for e, q in self.ex.queues.items()
+            if q and group >= 0 and q[0].group == group and q[0].action.type is ActionType.MOVE
+        }
+        driving = {e for e, task in self.ex.running.items() if task.traj is not None}
+        for e in about | driving:
+            if e == ee or self.ex.scene.end_effectors[e].kind != "mobile":
+                continue
+            task = self.ex.running.get(e)
+            exclude += [o for o, h in self.ex.world.holders.items() if h.ee == e]
+            if task is None or task.traj is None:
+                exclude.append(e)
+                continue
+            at = task.traj.sample((1.0 if task.parking else 0.5) * task.traj.duration)
+            for i, v in zip(task.qadr, at, strict=True):
+                view.qpos[i] = v
+        mujoco.mj_forward(self.ex.scene.model, view)
+        return view, tuple(exclude)
+
+    def radius(self, ee: str) -> float:
+        """The radius [m] of mobile robot ``ee``'s footprint."""
+        if ee not in self.radii:
+            fp = base_footprint(self.ex.scene, self.ex.world.data, ee, spacing=0.05)
+            self.radii[ee] = fp.radius
+        return self.radii[ee]
+
+    def check_heading(self, ee: str, goal: np.ndarray) -> None:
+        """Refuse a base goal near where another mobile robot's running drive ends.
+
+        Raises:
+            MotionError: "the goal pose ..." naming that robot (so the move waits for it).
+        """
+        for e, task in self.ex.running.items():
+            info = self.ex.scene.end_effectors[e]
+            if e == ee or info.kind != "mobile" or task.traj is None or task.parking:
+                continue
+            end = task.traj.sample(task.traj.duration)
+            joints = list(task.traj.joints)
+            if not all(j in joints for j in base_joints(e)[:2]):
+                continue
+            xy = np.array([end[joints.index(j)] for j in base_joints(e)[:2]])
+            if float(np.linalg.norm(xy - goal[:2])) < self.radius(ee) + self.radius(e):
+                raise MotionError(
+                    ee,
+                    f"the goal pose ({goal[0]:.2f} m, {goal[1]:.2f} m) is where {e} is heading",
+                    (e,),
+                )
+
+    def check_crossing(self, ee: str, traj: Trajectory, qadr: tuple[int, ...]) -> None:
+        """Refuse a drive of mobile robot ``ee`` starting now along ``traj`` (joints at
+        ``qadr``) that would meet another mobile robot on its running drive: both are sampled
+        every control step while both drive, their bodies checked for contacts deeper than
+        :data:`PENETRATION` (the run's own check). Its path was planned against where that
+        robot stands halfway (:meth:`base_view`), not against its motion.
+
+        Raises:
+            MotionError: "the goal pose ..." naming that robot (so the move waits for it).
+        """
+        model = self.ex.scene.model
+        view: mujoco.MjData | None = None
+        for e, task in self.ex.running.items():
+            info = self.ex.scene.end_effectors[e]
+            if e == ee or info.kind != "mobile" or task.traj is None:
+                continue
+            if view is None:
+                view = mujoco.MjData(model)
+                view.qpos[:] = self.ex.world.data.qpos
+            mine, theirs = list(qadr), list(task.qadr)
+            for s in np.arange(0.0, min(traj.duration, task.end - self.ex.t) + 1e-9, self.ex.dt):
+                view.qpos[mine] = traj.sample(float(s))
+                view.qpos[theirs] = task.traj.sample(float(self.ex.t + s - task.start - task.delay))
+                mujoco.mj_kinematics(model, view)
+                mujoco.mj_collision(model, view)
+                for i in range(view.ncon):
+                    c = view.contact[i]
+                    pair = {geom_entity(model, c.geom1), geom_entity(model, c.geom2)}
+                    if c.dist < -PENETRATION and pair == {ee, e}:
+                        raise MotionError(
+                            ee,
+                            f"the goal pose is reached only across {e}'s drive "
+                            f"(they would meet in {s:.2f} s)",
+                            (e,),
+                        )
+
+    def idle(self, ee: str) -> bool:
+        """Whether mobile robot ``ee`` has no running and no queued action."""
+        info = self.ex.scene.end_effectors.get(ee)
+        return (
+            info is not None
+            and info.kind == "mobile"
+            and ee not in self.ex.running
+            and ee not in self.ex.moving
+            and not self.ex.queues.get(ee)
+        )
+
+    def idle_blockers(self, ee: str, error: MotionError) -> list[str]:
+        """The idle mobile robots on which the goal of ``ee``'s base motion failed."""
+        if not error.cause.startswith("the goal pose"):
+            return []
+        return [c for c in error.contacts if c != ee and self.idle(c)]
+
+    def give_way(
+        self,
+        ee: str,
+        a: Action,
+        goal: np.ndarray,
+        view: mujoco.MjData,
+        exclude: tuple[str, ...],
+        t: float,
+    ) -> float:
+        """Start the move of idle mobile robot ``ee`` to a parking pose out of the way of
+        ``a.ee``'s base motion to ``goal`` (see the module docstring), put it there in
+        ``view``, and return when it is parked [s].
+
+        Raises:
+            MotionError: No parking pose found.
+        """
+        scene, model = self.ex.scene, self.ex.scene.model
+        joints = tuple(base_joints(ee))
+        qadr = self.ex._qadr(joints)
+        q0 = np.array([view.qpos[i] for i in qadr])
+        carried = tuple(o for o, h in self.ex.world.holders.items() if h.ee == ee)
+        resolution = 0.05
+        spacing = resolution / math.sqrt(2)
+        fp = base_footprint(scene, view, ee, spacing=spacing)
+        grid = OccupancyGrid.from_scene(
+            scene,
+            view,
+            resolution=resolution,
+            exclude=(ee, *carried, *exclude),
+            z_band=(0.0, fp.height + BASE_HEADROOM),
+        )
+        # keep-out boxes (x0, y0, x1, y1): the waiting robot's goal footprint and the
+        # workspaces other end-effectors are heading to
+        c = PARK_CLEARANCE
+        pts = base_footprint(scene, view, a.ee, spacing=spacing).at(*goal)
+        boxes = [(*(pts.min(axis=0) - c), *(pts.max(axis=0) + c))]
+        heading = {a.workspace}
+        for e, task in self.ex.running.items():
+            if e != ee and not task.parking and not task.skipped:
+                heading.add(task.action.workspace)
+        for e, queued in self.ex.queues.items():
+            if e != ee:
+                heading |= {x.action.workspace for x in queued}
+        for w in sorted(heading):
+            box = scene.scenario.workspace(w).box
+            boxes.append((box.lo[0] - c, box.lo[1] - c, box.hi[0] + c, box.hi[1] + c))
+        keep_out = np.array(boxes)
+
+        def clear(p: np.ndarray) -> bool:
+            inside = (
+                (p[:, None, 0] >= keep_out[None, :, 0])
+                & (p[:, None, 1] >= keep_out[None, :, 1])
+                & (p[:, None, 0] <= keep_out[None, :, 2])
+                & (p[:, None, 1] <= keep_out[None, :, 3])
+            )
+            return not bool(inside.any())
+
+        tried = 0
+        for r in np.arange(PARK_STEP, PARK_RANGE + 1e-9, PARK_STEP):
+            for d in range(PARK_DIRECTIONS):
+                ang = 2 * math.pi * d / PARK_DIRECTIONS
+                x, y = q0[0] + r * math.cos(ang), q0[1] + r * math.sin(ang)
+                for yaw in (q0[2], q0[2] + 0.5 * math.pi, q0[2] - 0.5 * math.pi):
+                    p = fp.at(x, y, yaw)
+                    if not (grid.free(p) and clear(p)):
+                        continue
+                    tried += 1
+                    q = np.array([x, y, yaw])
+                    try:
+                        path = plan_base(scene, view, ee, q, seed=self.ex.seed, grid=grid)
+                        parked = mujoco.MjData(model)
+                        parked.qpos[:] = view.qpos
+                        for i, v in zip(qadr, q, strict=True):
+                            parked.qpos[i] = v
+                        mujoco.mj_forward(model, parked)
+                        plan_base(scene, parked, a.ee, goal, seed=self.ex.seed, exclude=exclude)
+                    except MotionError:
+                        if tried >= 20:
+                            raise MotionError(
+                                ee, f"no parking pose out of {a.ee}'s way ({tried} tried)"
+                            ) from None
+                        continue
+                    traj = time_parameterize(path)
+                    own = Action(ActionType.MOVE, ee, "", "", t, t)  # in no plan
+                    task = Task(own, -1, t, traj.duration, traj, qadr, parking=True)
+                    self.ex.running[ee] = task
+                    view.qpos[:] = parked.qpos
+                    mujoco.mj_forward(model, view)
+                    move = ParkingMove(
+                        ee,
+                        a.ee,
+                        t,
+                        task.end,
+                        (float(q0[0]), float(q0[1]), float(q0[2])),
+                        (float(x), float(y), float(path.goal[2])),
+                    )
+                    self.parking.append(move)
+                    self.ex._say(f"park {move}")
+                    return task.end
+        raise MotionError(ee, f"no parking pose out of {a.ee}'s way within {PARK_RANGE:g} m")
