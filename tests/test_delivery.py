@@ -16,7 +16,8 @@ import pytest
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import Scenario, load_scenario
 from mhandling.pipeline import run_scenario
-from mhandling.sim.execution.executor import POS_TOLERANCE, ROT_TOLERANCE, Executor
+from mhandling.sim.execution.executor import POS_TOLERANCE, ROT_TOLERANCE
+from mhandling.sim.execution.motions import Motions
 from mhandling.sim.grasp.cartesian import Pose
 from mhandling.sim.scene.builder import models_dir
 
@@ -67,7 +68,7 @@ def test_without_the_retreat_the_released_object_is_dragged_through_the_fingers(
 ) -> None:
     # the run's collision check at work: when KL lets go of a cylinder on M1's tray and stays
     # where it is, M1 drives the cylinder out through KL's open fingers
-    monkeypatch.setattr(Executor, "_add_retreat", lambda self, task: None)
+    monkeypatch.setattr(Motions, "add_retreat", lambda self, task: None)
     report = run_scenario(_scenario("two_arms_one_mobile"))
     assert report["collisions"], "expected the check to see the fingers in the cylinder"
     assert all("KL/gripper/" in c and "/cylinder_collision" in c for c in report["collisions"])

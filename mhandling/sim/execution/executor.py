@@ -1,100 +1,16 @@
-"""Execution of plans in MuJoCo (the paper's section V) with replanning (its Algorithm 2).
+"""The executor's loop: plans (the paper's section V) or single steps run in a world.
 
 :class:`Executor` runs the merged command sequence χ of a plan (:meth:`Executor.execute`, and
 :func:`execute_kinematic` for short), or single steps started one by one
 (:meth:`Executor.start_step`, what a Gymnasium environment does), against a clock of step
-``dt``. What the scene does at every control step is up to its *world*
-(:mod:`mhandling.sim.worlds.kinematic`): the kinematic world sets the joints, a physics world drives
-actuators.
-
-* Each end-effector runs its own actions one after the other, in the order of the commands.
-  A command's actions start once every earlier command has started and the end-effectors it
-  names are free (the paper's rule); the actions of one command, and the moves of different
-  end-effectors, run at the same time. With ``dispatch="dependencies"`` (ours) a command is
-  split into its parts that share no end-effector and no object, and a part waits only for
-  earlier parts that share one with it.
-* An arm's move to take an object from a mobile robot or a pallet waits until that holder
-  has brought it in (its move runs or is next in its queue); a move whose start or goal is
-  blocked only by robots or objects that will move away waits for them (:meth:`_blocked`).
-* A move goes to the configuration that :func:`~mhandling.sim.grasp.cartesian.convert_step` gives
-  for the step it leads to: for the approach of a transfer, that end-effector's configuration
-  at the transfer; for a loaded move of its own, its configuration at the displacement's
-  target workspace. An arm plans with :func:`~mhandling.sim.motion.planning.plan_arm` from where it
-  is
-  (an object it holds is checked with it; the object it goes to take is no obstacle to its
-  gripper, and one to its links), a
-  mobile robot with :func:`~mhandling.sim.motion.planning.plan_base`, anything else (a conveyor's
-  pallet) goes straight; the path is timed with
-  :func:`~mhandling.sim.motion.planning.time_parameterize`. Motions are planned against the scene as
-  it stands when the move starts (robots moving at the same time are not anticipated; the
-  collision check below tells), except that a mobile robot's drive that would meet another
-  mobile robot on its running drive (both sampled every control step) waits for it.
-* A grasp or an ungrasp takes the duration of its arc (the handling time). At its end the
-  object changes holder. An arm that let go then runs the conversion's retreat (backed off
-  along its approach, then lifted; straight joint paths), part of its release. Within one
-  command, an end-effector releases before it moves empty towards its next object.
-* An arm move whose goal collides with another arm where that one stands, or whose workspace
-  (grown by :data:`ARM_CLEARANCE`) holds another arm's tcp, waits for that arm when it is
-  busy; an idle one first goes to its home configuration (the scene's ``home`` keyframe).
-  The two arms of a hand-over are exempt.
-* An object held by an arm follows the arm's holding frame (``tcp``) with the relative pose
-  it had when grasped; an object released onto a passive holder (a
-  table, a tray, a pallet) is placed at the object pose of the transfer's conversion and then
-  follows that holder's surface frame likewise. Objects are placed by setting their free
-  joint every control step (no dynamics, no welds).
-* Orientation on release (a choice of this executor): a held object turns with the gripper,
-  and the inverse kinematics leaves the turn of a top grasp about its approach free for
-  round objects (a cylinder, a ball), so between two workspaces an arm may turn it about the
-  vertical by any angle (125° for object2 of ``two_arms_two_mobiles``). On release the object
-  is set down with the orientation its new state requires: the conversion's pose, turned as
-  the object type's ``orientations`` give for the holder's grasp (upright when they list
-  none) and, at the goal, the goal pose. So the turn in the hand is not carried onto the
-  holder, and the delivery check compares the whole orientation with the goal pose's. The
-  jump is at most the free turn about the vertical for round objects; the half and quarter
-  turns the conversions allow for side grasps of other objects are jumps too (the motion
-  does not model regrasping).
-* At every control step the joints are set along their trajectories, ``mj_forward`` runs,
-  and contacts deeper than :data:`PENETRATION` are recorded as collisions when they are
-  between two different end-effectors, between an end-effector and an object it neither holds
-  nor is handling in its current action, between an arm's links (any geom outside its gripper,
-  :func:`~mhandling.sim.motion.planning.gripper_geoms`) and any object, even the one it holds or
-  takes,
-  or between an object held by an arm and another object. Resting objects against their
-  passive holder (table, tray, pallet), and an arm's gripper (mount, palm, fingers, pads)
-  against the object it holds or is handling, are not collisions.
-
-Idle mobile robots give way (a choice the paper leaves open: the planner's workspaces have no
-capacity for standing robots, so a mobile robot that has done its work stays where it is, and
-that may be where another one must go). When the goal pose of a mobile robot's move overlaps
-a mobile robot that is idle (no running action and none queued: nothing needs it where it
-stands now), the idle one first drives to a parking pose of its own, a move recorded in the
-report (:class:`ParkingMove`); the waiting robot starts once it is parked, on a path planned
-with it there. The parking pose is the nearest free one around where the idle robot stands
-(rings of :data:`PARK_STEP` up to :data:`PARK_RANGE`, its heading kept or turned a quarter)
-on the :class:`~mhandling.sim.motion.planning.OccupancyGrid` that its own base motions use, whose
-footprint keeps :data:`PARK_CLEARANCE` away from the waiting robot's goal footprint and from
-every workspace another end-effector is heading to (running or queued actions), and from
-which both motions, the idle robot's there and the waiting robot's to its goal, can be
-planned. No pose found: the waiting robot's move fails as below.
-
-Failures and replanning (Algorithm 2). A motion fails when it cannot be planned
-(:class:`~mhandling.sim.motion.planning.MotionError`) or when an injected failure says so
-(:mod:`mhandling.sim.execution.failures`). The executor then lets the running actions end (no new
-one
-starts meanwhile: the line stops), takes every undelivered object's current state (the holder
-it is in, its grasp, the workspace where that holder last arrived; end-effectors start from the
-workspace they last went to) and plans again from there, with the failed arc removed from the
-failed object's graph (and every arc of an end-effector that is out of order, an injected
-failure without limit):
-
-* *local*: the failed object on the end-effectors of its remaining path only, other grasps
-  allowed; the other objects keep their remaining paths, re-timed;
-* *global*, when the local replan finds no path: every undelivered object on its whole graph.
-
-Both use the time-varying planner with the kinematic check of every arc, and the new plan's
-commands replace the remaining ones. An object that even the global replan cannot take to its
-goal is reported undelivered with its last pose and the reasons. With ``replan=False`` a failure
-ends the failed object's handling at once (its remaining actions are skipped).
+``dt`` in a :class:`~mhandling.sim.worlds.protocol.World`. It ties its parts together:
+:mod:`~mhandling.sim.execution.dispatch` (which action waits for which),
+:mod:`~mhandling.sim.execution.traffic` (give-way, crossings, parking),
+:mod:`~mhandling.sim.execution.replan` (Algorithm 2, behind an injected replanner),
+:mod:`~mhandling.sim.execution.report` (what it reports) and the contact rule
+(:class:`~mhandling.sim.collision.ContactRule`); here it starts motions (to the configurations
+of each step's conversion, planned from where the robot is) and ends actions (objects change
+holder). The rules are in docs/execution.md.
 
 Times in seconds, lengths in metres, angles in radians unless said otherwise.
 """
@@ -108,14 +24,14 @@ from dataclasses import replace
 from functools import partial
 
 import mujoco
-import numpy as np
 
 from mhandling.planning.domain import Domain, State
 from mhandling.plans.commands import step_actions, with_steps
-from mhandling.plans.plan import Action, ActionType, Plan, Step, holds_of
+from mhandling.plans.plan import ActionType, Plan, Step
 from mhandling.sim.collision import PENETRATION, ContactRule
 from mhandling.sim.execution.dispatch import DISPATCH, Dispatcher
 from mhandling.sim.execution.failures import FailureInjector, FailureRule, check_rules
+from mhandling.sim.execution.motions import Motions
 from mhandling.sim.execution.replan import DomainReplanner, Failure, Replanner, Replanning
 from mhandling.sim.execution.report import (
     POS_TOLERANCE,
@@ -124,27 +40,22 @@ from mhandling.sim.execution.report import (
     Interval,
     ObjectResult,
     ParkingMove,
+    Record,
     Replan,
     RunReport,
     StepDone,
-    intervals,
 )
 from mhandling.sim.execution.tasks import ExecutionError, Queued, Task
-from mhandling.sim.execution.traffic import Traffic, base_joints
+from mhandling.sim.execution.traffic import Traffic
 from mhandling.sim.grasp.cartesian import (
     KinematicChecker,
     StepConversion,
     convert_step,
     domain_of,
-    goal_pose,
     grasp_point,
 )
 from mhandling.sim.motion.planning import (
-    JointPath,
     MotionError,
-    plan_arm,
-    plan_base,
-    time_parameterize,
 )
 from mhandling.sim.scene.builder import Scene, geom_entity
 from mhandling.sim.worlds.kinematic import KinematicWorld
@@ -170,13 +81,6 @@ __all__ = [
     "execute_kinematic",
 ]
 
-#: joint changes below this [rad or m] need no motion
-SAME_Q = 1e-4
-#: base moves shorter than this [m or rad] go straight, unplanned (a robot that drifted off
-#: its pose in dynamics may overlap what stands beside it at the start)
-NUDGE = 0.01
-#: motion errors that a move waits out when only movers cause them (:meth:`Executor._blocked`)
-BLOCKED_CAUSES = ("the goal", "the start pose")
 #: handling time [s] of a grasp or ungrasp whose arc has no duration
 DEFAULT_HANDLING = 1.0
 #: a move whose goal is taken by a robot or an object that will move away waits, trying again
@@ -186,14 +90,8 @@ WAIT_STEP = 0.5
 WAIT_LIMIT = 120.0
 
 
-# --------------------------------------------------------------------------- internals
-
-
-# --------------------------------------------------------------------------- the executor
-
-
 class Executor:
-    """Executes commands or single steps in a scene (see the module docstring).
+    """Executes commands or single steps in a scene (see docs/execution.md).
 
     Args:
         scene: The scene.
@@ -270,8 +168,6 @@ class Executor:
         self.convs: dict[tuple[str, int], StepConversion] = {}
         self.done_transfer: set[tuple[str, int]] = set()
         self.transfer_times: dict[tuple[str, int], list[float]] = {}
-        self.executed: dict[str, list[Step]] = {}
-        self.last_end: dict[str, float] = {}
         self.failed: dict[str, str] = {}
         # what runs and what waits
         self.running: dict[str, Task] = {}
@@ -279,9 +175,9 @@ class Executor:
         self.wait_since: dict[str, float] = {}  #: since when a blocked move waits [s]
         self.finished: list[StepDone] = []
         # the record
+        self.record = Record()
         self.traffic = Traffic(self)
-        self.actions: list[ExecutedAction] = []
-        self.collisions: dict[tuple[str, str], str] = {}
+        self.motions = Motions(self)
         self.contact_rule = ContactRule(scene)
         self.plan: Plan | None = None
         entries = {o.name: o for o in scene.scenario.objects}
@@ -375,47 +271,39 @@ class Executor:
     def report(self) -> RunReport:
         """The run's report as it stands."""
         self.world.forward()  # poses as the last releases left them (a release only sets qpos)
-        scene = self.scene
-        results: dict[str, ObjectResult] = {}
-        planned: list = []
-        executed: list = []
         names = [o.name for o in self.plan.planned] if self.plan is not None else list(self.steps)
-        for name in names:
-            initial = self.domain.object(name).initial.ee
-            if self.plan is not None:
-                planned += holds_of(initial, name, self.plan.object(name).steps)
-            executed += holds_of(initial, name, self.executed.get(name, []))
-            pose = self.world.object_pose(name)
-            goal = goal_pose(scene, name)
-            dp, da = pose.distance_to(goal), pose.angle_to(goal)
-            complete = name not in self.failed and self.state[name] == self.domain.object(name).goal
-            ok = complete and dp <= POS_TOLERANCE and da <= ROT_TOLERANCE
-            failure = self.failed.get(name, "")
-            if complete and not ok:
-                failure = f"off its goal by {dp * 1000:.1f} mm, {math.degrees(da):.1f} deg"
-            elif not complete and not failure:
-                failure = f"not at its goal (in {self.state[name]})"
-            results[name] = ObjectResult(
-                name, ok, pose, dp, da, self.last_end.get(name) if complete else None, failure
-            )
-        delivered = tuple(n for n, r in results.items() if r.delivered)
-        undelivered = tuple(n for n, r in results.items() if not r.delivered)
-        times = [r.delivered_at for r in results.values() if r.delivered_at is not None]
-        pl, ex = intervals(planned), intervals(executed)
-        return RunReport(
-            executed_makespan=max(times, default=0.0),
-            objects=results,
-            planned_occupation={ee: tuple(pl.get(ee, ())) for ee in scene.end_effectors},
-            executed_occupation={ee: tuple(ex.get(ee, ())) for ee in scene.end_effectors},
-            collisions=tuple(self.collisions.values()),
-            delivered=delivered,
-            undelivered=undelivered,
+        return self.record.report(
+            self.scene,
+            self.domain,
+            self.world,
+            self.plan,
+            names,
+            self.state,
+            self.failed,
             steps=self.nsteps,
-            parking=tuple(self.traffic.parking),
-            replans=tuple(self.replans),
-            actions=tuple(self.actions),
-            mode=self.world.mode,
+            parking=self.traffic.parking,
+            replans=self.replans,
         )
+
+    @property
+    def actions(self) -> list[ExecutedAction]:
+        """Every action started or skipped so far."""
+        return self.record.actions
+
+    @property
+    def collisions(self) -> dict[tuple[str, str], str]:
+        """Per colliding geom pair, its line."""
+        return self.record.collisions
+
+    @property
+    def executed(self) -> dict[str, list[Step]]:
+        """Per object, its steps as executed."""
+        return self.record.executed
+
+    @property
+    def last_end(self) -> dict[str, float]:
+        """Per object, when its last action ended [s]."""
+        return self.record.last_end
 
     def busy_until(self, ee: str) -> float:
         """When ``ee``'s running action ends [s] (now when it is free; queued ones not
@@ -524,10 +412,6 @@ class Executor:
 
     # ---- steps and actions
 
-    def _qadr(self, joints: tuple[str, ...]) -> tuple[int, ...]:
-        m = self.scene.model
-        return tuple(int(m.jnt_qposadr[m.joint(j).id]) for j in joints)
-
     def _conv(self, obj: str, k: int) -> StepConversion:
         key = (obj, k)
         if key not in self.convs:
@@ -590,17 +474,17 @@ class Executor:
                 self.transfer_times.setdefault((a.object, k), []).append(t)
                 task = Task(a, k, t, dur, direct=item.direct)
                 if a.type is ActionType.UNGRASP and self.scene.end_effectors[a.ee].active:
-                    self._add_retreat(task)
+                    self.motions.add_retreat(task)
                 return task
             rule = None if a.ee in self.wait_since else self.injector.check(a, step, t)
             if rule is not None:
                 self._fail(item, k, f"injected failure ({rule})", rule)
                 return self._skipped(item)
             try:
-                task = self._start_move(a, k, step, t, item.group)
+                task = self.motions.start_move(a, k, step, t, item.group)
             except MotionError as e:
                 since = self.wait_since.setdefault(a.ee, t)
-                if self._blocked(e, a) and t - since < WAIT_LIMIT:
+                if self.motions.blocked(e, a) and t - since < WAIT_LIMIT:
                     if since == t:
                         self._say(f"wait {a}: {e}")
                     return None
@@ -612,39 +496,6 @@ class Executor:
             self.wait_since.pop(a.ee, None)
             self._fail(item, k, str(e), None)
             return self._skipped(item)
-
-    def _blocked(self, error: MotionError, a: Action) -> bool:
-        """Whether ``error`` says that the goal of ``a`` is taken only by robots or objects
-        that will move away: other mobile robots or arms, objects they hold, objects with
-        handling still to come (of a plan being executed; for single steps, only the objects
-        whose handling is running or queued: nothing else is sure to move)."""
-        if not error.cause.startswith(BLOCKED_CAUSES) or not error.contacts:
-            return False
-        ees, objs = self.scene.end_effectors, self.scene.objects
-        seen = set()
-        for contact in error.contacts:
-            for label in contact.rsplit(" (", 1)[0].split(" ~ "):
-                seen.add(label.split("/", 1)[0])
-        seen -= {a.ee, a.object}
-        if not seen:
-            return False
-        for name in seen:
-            if name in ees:
-                if not (ees[name].active or ees[name].kind == "mobile"):
-                    return False
-            elif name in objs:
-                holder = self.world.holder_of(name)
-                carried = holder is not None and (
-                    ees[holder].active or ees[holder].kind == "mobile"
-                )
-                goal = self.domain.object(name).goal
-                if not carried and (name in self.failed or self.state[name] == goal):
-                    return False
-                if not carried and self.plan is None and name not in self._handled():
-                    return False
-            else:
-                return False
-        return True
 
     def _skipped(self, item: Queued) -> Task:
         self.actions.append(ExecutedAction(item.action, self.t, self.t, skipped=True))
@@ -665,81 +516,6 @@ class Executor:
             Failure(a.object, self.steps[a.object][k], text, rule)
         ):
             self.failed[a.object] = text
-
-    def _add_retreat(self, task: Task) -> None:
-        """After its handling time, the releasing arm draws its gripper back along the
-        conversion's retreat (backed off along the approach, then lifted, checked when
-        converted: :attr:`~mhandling.sim.grasp.cartesian.StepConversion.retreat`), so that the
-        object can be carried away without touching the fingers. The task ends when the
-        retreat does; a conversion without one gives none."""
-        ee = task.action.ee
-        planned = [r for r in self._conv(task.action.object, task.step_index).retreat if r.ee == ee]
-        if not planned or any(r.joints != planned[0].joints for r in planned):
-            return
-        joints = tuple(planned[0].joints)
-        qadr = self._qadr(joints)
-        path_q = np.vstack([self.world.joint_positions(qadr), *[np.asarray(r.q) for r in planned]])
-        traj = time_parameterize(JointPath(joints, path_q))
-        task.traj, task.qadr, task.delay = traj, qadr, task.duration
-        task.duration += traj.duration
-
-    def _start_move(self, a: Action, k: int, step: Step, t: float, group: int = -1) -> Task:
-        conv = self._conv(a.object, k)
-        if not conv.ok:
-            raise MotionError(a.ee, f"step not convertible: {conv.reason}")
-        try:
-            cfg = conv.config(a.ee)
-        except KeyError:
-            return Task(a, k, t, 0.0)  # nothing to move for this end-effector
-        info = self.scene.end_effectors[a.ee]
-        joints = tuple(cfg.joints)
-        qadr = self._qadr(joints)
-        q0 = self.world.joint_positions(qadr)
-        q1 = np.array(cfg.q, dtype=float)
-        if info.kind == "mobile" or joints[-1].endswith("base_yaw"):
-            q1[2] = q0[2] + math.remainder(q1[2] - q0[2], 2 * math.pi)
-        if float(np.max(np.abs(q1 - q0))) < SAME_Q:
-            return Task(a, k, t, 0.0)
-        holds = self.world.holder_of(a.object) == a.ee
-        if info.active and not holds:  # physics: the fingers pass through
-            self.world.approach(a.object, a.ee)
-        if info.active:
-            path = plan_arm(
-                self.scene,
-                self.world.data,
-                a.ee,
-                q1,
-                q_start=q0,
-                held_object=a.object if holds else None,
-                take_object=None if holds else a.object,
-                seed=self.seed,
-            )
-            path = JointPath(joints, path.waypoints)
-        elif set(joints) == set(base_joints(a.ee)) and float(np.max(np.abs(q1 - q0))) < NUDGE:
-            path = JointPath(joints, np.vstack([q0, q1]))  # a nudge into place, no planning
-        elif set(joints) == set(base_joints(a.ee)):
-            q1 = np.array([q1[joints.index(j)] for j in base_joints(a.ee)])
-            self.traffic.check_heading(a.ee, q1)
-            view, exclude = self.traffic.base_view(a.ee, group)
-            if not a.loaded:  # the object it goes to take will sit on its tray
-                exclude = (*exclude, a.object)
-            try:
-                path = plan_base(self.scene, view, a.ee, q1, seed=self.seed, exclude=exclude)
-            except MotionError as e:
-                idle = self.traffic.idle_blockers(a.ee, e)
-                if not idle:
-                    raise
-                for other in idle:
-                    t = max(t, self.traffic.give_way(other, a, q1, view, exclude, t))
-                path = plan_base(self.scene, view, a.ee, q1, seed=self.seed, exclude=exclude)
-            order = [path.joints.index(j) for j in joints]
-            path = JointPath(joints, path.waypoints[:, order])
-        else:
-            path = JointPath(joints, np.vstack([q0, q1]))
-        traj = time_parameterize(path)
-        if set(joints) == set(base_joints(a.ee)):
-            self.traffic.check_crossing(a.ee, traj, qadr)
-        return Task(a, k, t, traj.duration, traj, qadr)
 
     # ---- ends of actions
 
@@ -848,7 +624,7 @@ def execute_kinematic(
     progress: Callable[[float, str], None] | None = None,
     on_step: Callable[[float, mujoco.MjData], None] | None = None,
 ) -> RunReport:
-    """Execute ``plan``'s commands kinematically in ``scene`` (see the module docstring).
+    """Execute ``plan``'s commands kinematically in ``scene`` (see docs/execution.md).
 
     Args:
         scene: The scene of the plan's scenario.

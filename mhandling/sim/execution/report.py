@@ -7,10 +7,17 @@ Times in seconds, lengths in metres, angles in radians.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-from mhandling.plans.plan import Action, Step
-from mhandling.sim.grasp.cartesian import Pose
+from mhandling.planning.domain import Domain, State
+from mhandling.plans.plan import Action, Plan, Step, holds_of
+from mhandling.sim.grasp.cartesian import Pose, goal_pose
+
+if TYPE_CHECKING:
+    from mhandling.sim.scene.builder import Scene
+    from mhandling.sim.worlds.protocol import World
 
 #: a delivered object is within this distance [m] of its goal pose
 POS_TOLERANCE = 0.02
@@ -54,7 +61,8 @@ class ObjectResult:
 
 @dataclass(frozen=True)
 class ParkingMove:
-    """An idle mobile robot's move out of another one's way (see the module docstring).
+    """An idle mobile robot's move out of another one's way
+    (:mod:`~mhandling.sim.execution.traffic`).
 
     Attributes:
         ee: The idle mobile robot.
@@ -171,3 +179,76 @@ class RunReport:
     replans: tuple[Replan, ...] = ()
     actions: tuple[ExecutedAction, ...] = ()
     mode: str = "kinematic"
+
+
+@dataclass
+class Record:
+    """What a run has done so far, for its report.
+
+    Attributes:
+        actions: Every action started or skipped, in the order it started.
+        collisions: Per colliding geom pair, its line (first time, geoms, depth).
+        executed: Per object, its steps as executed.
+        last_end: Per object, when its last action ended [s].
+    """
+
+    actions: list[ExecutedAction] = field(default_factory=list)
+    collisions: dict[tuple[str, str], str] = field(default_factory=dict)
+    executed: dict[str, list[Step]] = field(default_factory=dict)
+    last_end: dict[str, float] = field(default_factory=dict)
+
+    def report(
+        self,
+        scene: Scene,
+        domain: Domain,
+        world: World,
+        plan: Plan | None,
+        names: Sequence[str],
+        state: Mapping[str, State],
+        failed: Mapping[str, str],
+        *,
+        steps: int,
+        parking: Sequence[ParkingMove],
+        replans: Sequence[Replan],
+    ) -> RunReport:
+        """The report of objects ``names`` (in ``state``; ``failed``: why their handling
+        ended early) as the run stands in ``world``, of ``plan`` (None: single steps)."""
+        results: dict[str, ObjectResult] = {}
+        planned: list = []
+        executed: list = []
+        for name in names:
+            initial = domain.object(name).initial.ee
+            if plan is not None:
+                planned += holds_of(initial, name, plan.object(name).steps)
+            executed += holds_of(initial, name, self.executed.get(name, []))
+            pose = world.object_pose(name)
+            goal = goal_pose(scene, name)
+            dp, da = pose.distance_to(goal), pose.angle_to(goal)
+            complete = name not in failed and state[name] == domain.object(name).goal
+            ok = complete and dp <= POS_TOLERANCE and da <= ROT_TOLERANCE
+            failure = failed.get(name, "")
+            if complete and not ok:
+                failure = f"off its goal by {dp * 1000:.1f} mm, {math.degrees(da):.1f} deg"
+            elif not complete and not failure:
+                failure = f"not at its goal (in {state[name]})"
+            results[name] = ObjectResult(
+                name, ok, pose, dp, da, self.last_end.get(name) if complete else None, failure
+            )
+        delivered = tuple(n for n, r in results.items() if r.delivered)
+        undelivered = tuple(n for n, r in results.items() if not r.delivered)
+        times = [r.delivered_at for r in results.values() if r.delivered_at is not None]
+        pl, ex = intervals(planned), intervals(executed)
+        return RunReport(
+            executed_makespan=max(times, default=0.0),
+            objects=results,
+            planned_occupation={ee: tuple(pl.get(ee, ())) for ee in scene.end_effectors},
+            executed_occupation={ee: tuple(ex.get(ee, ())) for ee in scene.end_effectors},
+            collisions=tuple(self.collisions.values()),
+            delivered=delivered,
+            undelivered=undelivered,
+            steps=steps,
+            parking=tuple(parking),
+            replans=tuple(replans),
+            actions=tuple(self.actions),
+            mode=world.mode,
+        )

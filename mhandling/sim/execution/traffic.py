@@ -87,7 +87,7 @@ class Traffic:
         model, data = self.ex.scene.model, self.ex.world.data
         view = mujoco.MjData(model)
         view.qpos[:] = data.qpos
-        for i, v in zip(self.ex._qadr(cfg.joints), cfg.q, strict=True):
+        for i, v in zip(self.ex.motions.qadr(cfg.joints), cfg.q, strict=True):
             view.qpos[i] = v
         mujoco.mj_kinematics(model, view)
         mujoco.mj_collision(model, view)
@@ -115,7 +115,7 @@ class Traffic:
             if other in self.ex.running or self.ex.queues.get(other):
                 continue  # busy: wait for it
             joints = tuple(self.ex.scene.end_effectors[other].joints)
-            qadr = self.ex._qadr(joints)
+            qadr = self.ex.motions.qadr(joints)
             q0 = self.ex.world.joint_positions(qadr)
             q1 = np.array([self.ex.scene.home[i] for i in qadr])
             try:
@@ -256,7 +256,7 @@ class Traffic:
         """
         scene, model = self.ex.scene, self.ex.scene.model
         joints = tuple(base_joints(ee))
-        qadr = self.ex._qadr(joints)
+        qadr = self.ex.motions.qadr(joints)
         q0 = np.array([view.qpos[i] for i in qadr])
         carried = tuple(o for o, h in self.ex.world.holders.items() if h.ee == ee)
         resolution = 0.05

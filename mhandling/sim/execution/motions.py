@@ -1,0 +1,164 @@
+"""Starting motions: a move's path to the configuration its step's conversion gives, planned
+from where the robot is (see docs/execution.md), and the retreat of a releasing arm.
+
+An arm plans with :func:`~mhandling.sim.motion.planning.plan_arm` (an object it holds moves
+with it; the object it goes to take is no obstacle to its gripper, one to its links), a mobile
+robot with :func:`~mhandling.sim.motion.planning.plan_base` (giving way and crossings:
+:mod:`~mhandling.sim.execution.traffic`), anything else goes straight; the path is timed with
+:func:`~mhandling.sim.motion.planning.time_parameterize`.
+
+Times in seconds, lengths in metres, angles in radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from mhandling.plans.plan import Action, Step
+from mhandling.sim.execution.tasks import Task
+from mhandling.sim.execution.traffic import base_joints
+from mhandling.sim.motion.planning import (
+    JointPath,
+    MotionError,
+    plan_arm,
+    plan_base,
+    time_parameterize,
+)
+
+if TYPE_CHECKING:
+    from mhandling.sim.execution.executor import Executor
+
+#: joint changes below this [rad or m] need no motion
+SAME_Q = 1e-4
+#: base moves shorter than this [m or rad] go straight, unplanned (a robot that drifted off
+#: its pose in dynamics may overlap what stands beside it at the start)
+NUDGE = 0.01
+#: motion errors that a move waits out when only movers cause them (:meth:`Motions.blocked`)
+BLOCKED_CAUSES = ("the goal", "the start pose")
+
+
+@dataclass
+class Motions:
+    """Starts the motions of ``ex``'s moves (see the module docstring)."""
+
+    ex: Executor
+
+    def qadr(self, joints: tuple[str, ...]) -> tuple[int, ...]:
+        m = self.ex.scene.model
+        return tuple(int(m.jnt_qposadr[m.joint(j).id]) for j in joints)
+
+    def blocked(self, error: MotionError, a: Action) -> bool:
+        """Whether ``error`` says that the goal of ``a`` is taken only by robots or objects
+        that will move away: other mobile robots or arms, objects they hold, objects with
+        handling still to come (of a plan being executed; for single steps, only the objects
+        whose handling is running or queued: nothing else is sure to move)."""
+        if not error.cause.startswith(BLOCKED_CAUSES) or not error.contacts:
+            return False
+        ees, objs = self.ex.scene.end_effectors, self.ex.scene.objects
+        seen = set()
+        for contact in error.contacts:
+            for label in contact.rsplit(" (", 1)[0].split(" ~ "):
+                seen.add(label.split("/", 1)[0])
+        seen -= {a.ee, a.object}
+        if not seen:
+            return False
+        for name in seen:
+            if name in ees:
+                if not (ees[name].active or ees[name].kind == "mobile"):
+                    return False
+            elif name in objs:
+                holder = self.ex.world.holder_of(name)
+                carried = holder is not None and (
+                    ees[holder].active or ees[holder].kind == "mobile"
+                )
+                goal = self.ex.domain.object(name).goal
+                if not carried and (name in self.ex.failed or self.ex.state[name] == goal):
+                    return False
+                if not carried and self.ex.plan is None and name not in self.ex._handled():
+                    return False
+            else:
+                return False
+        return True
+
+    def add_retreat(self, task: Task) -> None:
+        """After its handling time, the releasing arm draws its gripper back along the
+        conversion's retreat (backed off along the approach, then lifted, checked when
+        converted: :attr:`~mhandling.sim.grasp.cartesian.StepConversion.retreat`), so that the
+        object can be carried away without touching the fingers. The task ends when the
+        retreat does; a conversion without one gives none."""
+        ee = task.action.ee
+        planned = [
+            r for r in self.ex._conv(task.action.object, task.step_index).retreat if r.ee == ee
+        ]
+        if not planned or any(r.joints != planned[0].joints for r in planned):
+            return
+        joints = tuple(planned[0].joints)
+        qadr = self.qadr(joints)
+        path_q = np.vstack(
+            [self.ex.world.joint_positions(qadr), *[np.asarray(r.q) for r in planned]]
+        )
+        traj = time_parameterize(JointPath(joints, path_q))
+        task.traj, task.qadr, task.delay = traj, qadr, task.duration
+        task.duration += traj.duration
+
+    def start_move(self, a: Action, k: int, step: Step, t: float, group: int = -1) -> Task:
+        conv = self.ex._conv(a.object, k)
+        if not conv.ok:
+            raise MotionError(a.ee, f"step not convertible: {conv.reason}")
+        try:
+            cfg = conv.config(a.ee)
+        except KeyError:
+            return Task(a, k, t, 0.0)  # nothing to move for this end-effector
+        info = self.ex.scene.end_effectors[a.ee]
+        joints = tuple(cfg.joints)
+        qadr = self.qadr(joints)
+        q0 = self.ex.world.joint_positions(qadr)
+        q1 = np.array(cfg.q, dtype=float)
+        if info.kind == "mobile" or joints[-1].endswith("base_yaw"):
+            q1[2] = q0[2] + math.remainder(q1[2] - q0[2], 2 * math.pi)
+        if float(np.max(np.abs(q1 - q0))) < SAME_Q:
+            return Task(a, k, t, 0.0)
+        holds = self.ex.world.holder_of(a.object) == a.ee
+        if info.active and not holds:  # physics: the fingers pass through
+            self.ex.world.approach(a.object, a.ee)
+        if info.active:
+            path = plan_arm(
+                self.ex.scene,
+                self.ex.world.data,
+                a.ee,
+                q1,
+                q_start=q0,
+                held_object=a.object if holds else None,
+                take_object=None if holds else a.object,
+                seed=self.ex.seed,
+            )
+            path = JointPath(joints, path.waypoints)
+        elif set(joints) == set(base_joints(a.ee)) and float(np.max(np.abs(q1 - q0))) < NUDGE:
+            path = JointPath(joints, np.vstack([q0, q1]))  # a nudge into place, no planning
+        elif set(joints) == set(base_joints(a.ee)):
+            q1 = np.array([q1[joints.index(j)] for j in base_joints(a.ee)])
+            self.ex.traffic.check_heading(a.ee, q1)
+            view, exclude = self.ex.traffic.base_view(a.ee, group)
+            if not a.loaded:  # the object it goes to take will sit on its tray
+                exclude = (*exclude, a.object)
+            try:
+                path = plan_base(self.ex.scene, view, a.ee, q1, seed=self.ex.seed, exclude=exclude)
+            except MotionError as e:
+                idle = self.ex.traffic.idle_blockers(a.ee, e)
+                if not idle:
+                    raise
+                for other in idle:
+                    t = max(t, self.ex.traffic.give_way(other, a, q1, view, exclude, t))
+                path = plan_base(self.ex.scene, view, a.ee, q1, seed=self.ex.seed, exclude=exclude)
+            order = [path.joints.index(j) for j in joints]
+            path = JointPath(joints, path.waypoints[:, order])
+        else:
+            path = JointPath(joints, np.vstack([q0, q1]))
+        traj = time_parameterize(path)
+        if set(joints) == set(base_joints(a.ee)):
+            self.ex.traffic.check_crossing(a.ee, traj, qadr)
+        return Task(a, k, t, traj.duration, traj, qadr)
