@@ -32,6 +32,7 @@ from mhandling.sim.collision import PENETRATION, ContactRule
 from mhandling.sim.execution.dispatch import DISPATCH, Dispatcher
 from mhandling.sim.execution.failures import FailureInjector, FailureRule, check_rules
 from mhandling.sim.execution.motions import Motions
+from mhandling.sim.execution.progress import Progress
 from mhandling.sim.execution.replan import DomainReplanner, Failure, Replanner, Replanning
 from mhandling.sim.execution.report import (
     POS_TOLERANCE,
@@ -146,8 +147,8 @@ class Executor:
         self.progress = progress
         self.on_step = on_step
         self.domain = domain if domain is not None else domain_of(scene.scenario)
-        #: the conversion of a step: the given checker's (its cache holds those of planning)
-        self.convert: Callable[[str, Step], StepConversion] = (
+        # the conversion of a step: the given checker's (its cache holds those of planning)
+        convert: Callable[[str, Step], StepConversion] = (
             checker.convert if checker is not None else partial(convert_step, scene)
         )
         if replanner is None:
@@ -159,16 +160,8 @@ class Executor:
         self.injector = FailureInjector(rules, seed)
         self.t = 0.0
         self.nsteps = 0
-        # where things are, in the planner's terms
-        self.state: dict[str, State] = {o.name: o.initial for o in self.domain.objects}
-        self.ee_ws: dict[str, str | None] = {e.name: e.home for e in self.domain.end_effectors}
-        # the steps being executed, per object, and how far each is
-        self.steps: dict[str, list[Step]] = {}
-        self.progress_k: dict[str, int] = {}
-        self.convs: dict[tuple[str, int], StepConversion] = {}
-        self.done_transfer: set[tuple[str, int]] = set()
-        self.transfer_times: dict[tuple[str, int], list[float]] = {}
-        self.failed: dict[str, str] = {}
+        #: where things are, in the planner's terms
+        self.where = Progress.start(self.domain, convert)
         # what runs and what waits
         self.running: dict[str, Task] = {}
         self.retry_at: dict[str, float] = {}  #: a blocked move tries again then [s]
@@ -213,8 +206,7 @@ class Executor:
         plan = with_steps(self.domain, plan)
         self.plan = plan
         for op in plan.planned:
-            self.steps[op.name] = list(op.steps)
-            self.progress_k[op.name] = 0
+            self.where.adopt(op.name, list(op.steps))
         self.dispatcher.add_plan(plan.commands, None)
         horizon = 10.0 * max(plan.makespan, 1.0) + 600.0
         while self._settle():
@@ -284,6 +276,31 @@ class Executor:
             parking=self.traffic.parking,
             replans=self.replans,
         )
+
+    @property
+    def state(self) -> dict[str, State]:
+        """Per object, its state."""
+        return self.where.state
+
+    @property
+    def ee_ws(self) -> dict[str, str | None]:
+        """Per end-effector, the workspace it last went to."""
+        return self.where.ee_ws
+
+    @property
+    def steps(self) -> dict[str, list[Step]]:
+        """Per object, the steps being executed."""
+        return self.where.steps
+
+    @property
+    def progress_k(self) -> dict[str, int]:
+        """Per object, the index of its first step not done."""
+        return self.where.progress_k
+
+    @property
+    def failed(self) -> dict[str, str]:
+        """Per object whose handling ended early, why."""
+        return self.where.failed
 
     @property
     def actions(self) -> list[ExecutedAction]:
@@ -374,7 +391,7 @@ class Executor:
         a = item.action
         if a.type is ActionType.MOVE:
             return False
-        return (a.object, item.k) in self.transfer_times
+        return (a.object, item.k) in self.where.transfer_times
 
     def _advance(self) -> None:
         """One control step: joints along their trajectories, the world steps, contacts."""
@@ -413,10 +430,7 @@ class Executor:
     # ---- steps and actions
 
     def _conv(self, obj: str, k: int) -> StepConversion:
-        key = (obj, k)
-        if key not in self.convs:
-            self.convs[key] = self.convert(obj, self.steps[obj][k])
-        return self.convs[key]
+        return self.where.conversion(obj, k)
 
     def _waits(self, item: Queued) -> bool:
         """Whether ``item`` must wait: for the end of its object's previous transfer (the
@@ -471,7 +485,7 @@ class Executor:
                     self.world.check_grasp(a.object, a.ee, point)
                 dur = step.end - step.start
                 dur = dur if dur > 0 else DEFAULT_HANDLING
-                self.transfer_times.setdefault((a.object, k), []).append(t)
+                self.where.transfer_times.setdefault((a.object, k), []).append(t)
                 task = Task(a, k, t, dur, direct=item.direct)
                 if a.type is ActionType.UNGRASP and self.scene.end_effectors[a.ee].active:
                     self.motions.add_retreat(task)
@@ -539,7 +553,7 @@ class Executor:
                     self.state[a.object] = before.target
                     self.progress_k[a.object] = max(self.progress_k[a.object], k)
             return
-        self.transfer_times[(a.object, k)].append(task.end)
+        self.where.transfer_times[(a.object, k)].append(task.end)
         self._transfer(task, task.end)
 
     def _transfer(self, task: Task, end: float) -> None:
@@ -548,9 +562,9 @@ class Executor:
         over and its retreat begins (the object stays behind)."""
         a, k = task.action, task.step_index
         key = (a.object, k)
-        if key in self.done_transfer:
+        if key in self.where.done_transfer:
             return
-        self.done_transfer.add(key)
+        self.where.done_transfer.add(key)
         step = self.steps[a.object][k]
         taker = step.target.ee
         if self.scene.end_effectors[taker].active:
@@ -559,15 +573,13 @@ class Executor:
             conv = self._conv(a.object, k)
             pose = conv.object_pose if conv.object_pose is not None else None
             self.world.attach(a.object, taker, pose or self.world.object_pose(a.object))
-        start = min(self.transfer_times[key])
+        start = min(self.where.transfer_times[key])
         self.executed.setdefault(a.object, []).append(replace(step, start=start, end=end))
         self._complete(a.object, k, end, task.direct)
 
     def _complete(self, obj: str, k: int, end: float, direct: bool) -> None:
         """Step ``k`` of ``obj`` has ended at ``end`` [s]; a single step is reported."""
-        step = self.steps[obj][k]
-        self.state[obj] = step.target
-        self.progress_k[obj] = max(self.progress_k.get(obj, 0), k + 1)
+        step = self.where.complete(obj, k)
         if direct:
             self.finished.append(StepDone(obj, replace(step, end=end), True))
 
@@ -587,23 +599,15 @@ class Executor:
     def _replan(self) -> None:
         """Algorithm 2 (:mod:`mhandling.sim.execution.replan`); the new plan's commands
         replace the remaining ones."""
-        names = [
-            o.name
-            for o in self.domain.objects
-            if o.name in self.steps and o.name not in self.failed and self.state[o.name] != o.goal
-        ]
-        rest = {n: self.steps[n][self.progress_k[n] :] for n in names}
+        rest = self.where.remaining(self.domain)
         outcome = self.replanning.replan(self.t, rest, self.state, self.ee_ws, self._say)
         plan = outcome.plan
         self.dispatcher.clear()
-        self.convs.clear()
-        self.done_transfer.clear()
-        self.transfer_times.clear()
+        self.where.restart()
         planned = {o.name: o for o in plan.planned} if plan is not None else {}
         for n in outcome.names:
             if n in planned:
-                self.steps[n] = list(planned[n].steps)
-                self.progress_k[n] = 0
+                self.where.adopt(n, list(planned[n].steps))
             else:
                 self.failed[n] = outcome.failed[n]
         if plan is not None:
