@@ -104,3 +104,26 @@ def test_two_arms_two_mobiles_executes_the_plan() -> None:
     _check_complete(report)
     assert report.delivered == ("object1", "object2", "object3")
     assert [(m.ee, m.for_ee) for m in report.parking] == [("M2", "M1")]
+
+
+def test_every_merged_action_knows_its_step_and_a_plan_read_from_json_gets_them_back() -> None:
+    from mhandling.plans.commands import with_steps
+    from mhandling.plans.plan import ActionType, plan_from_json
+    from mhandling.sim.grasp.cartesian import domain_of
+
+    scenario = _scenario()
+    plan, _, _ = plan_with_kinematics(scenario)
+    for c in plan.commands:
+        for a in c.actions:
+            assert a.step is not None
+            step = plan.object(a.object).steps[a.step]
+            if a.type is ActionType.GRASP:
+                assert step.is_transition and step.target.ee == a.ee
+            elif a.type is ActionType.UNGRASP:
+                assert step.is_transition and step.source.ee == a.ee
+    # the step is not written: the plan JSON is as it was; reading it back, the steps are found
+    assert all("step" not in a for c in plan.to_json()["commands"] for a in c["actions"])
+    read = plan_from_json(plan.to_json(), "plan.json")
+    assert {a.step for c in read.commands for a in c.actions} == {None}
+    steps = [a.step for c in with_steps(domain_of(scenario), read).commands for a in c.actions]
+    assert steps == [a.step for c in plan.commands for a in c.actions]
