@@ -54,8 +54,8 @@ if TYPE_CHECKING:
     from mhandling.planning.domain import Arc, Domain
     from mhandling.planning.planner import PlanStats
     from mhandling.plans.plan import Plan
-    from mhandling.sim.execution.executor import ExecutedAction, Interval, RunReport
     from mhandling.sim.execution.failures import FailureRule
+    from mhandling.sim.execution.report import ExecutedAction, Interval, RunReport
     from mhandling.sim.grasp.checker import KinematicChecker
     from mhandling.sim.scene.builder import Scene
 
@@ -236,7 +236,9 @@ def _execute(
     failures: tuple[FailureRule, ...] = (),
     dispatch: str = "commands",
 ) -> dict[str, Any]:
-    """The second half of :func:`run_scenario`, from the output of ``plan_with_kinematics``."""
+    """The second half of :func:`run_scenario`, from the output of ``plan_with_kinematics``:
+    execute the plan, turn the report into the run JSON. The executor is given the domain and
+    the checker of planning, and converts steps through the checker's cache."""
     from mhandling.sim import video as video_mod
     from mhandling.sim.execution.executor import Executor
     from mhandling.sim.worlds.physics import PhysicsWorld
@@ -261,6 +263,8 @@ def _execute(
             progress=on_progress,
             on_step=on_step,
             dispatch=dispatch,
+            domain=planned.domain,
+            checker=planned.checker,
         )
         return ex.execute(plan)
 

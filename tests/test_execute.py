@@ -12,7 +12,7 @@ import pytest
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import Scenario, load_scenario
 from mhandling.pipeline import plan_with_kinematics
-from mhandling.sim.execution import executor as execute
+from mhandling.sim.execution import traffic
 from mhandling.sim.execution.executor import (
     POS_TOLERANCE,
     ROT_TOLERANCE,
@@ -51,7 +51,7 @@ def test_a_motion_failure_ends_the_objects_handling(monkeypatch: pytest.MonkeyPa
     # alone in the queue, object1 is sent by M1 to the right exchange area, where M2 stays
     # parked at its home; with no room searched for M2 to give way, the base motion cannot be
     # planned and, with replanning off, the object's handling ends there
-    monkeypatch.setattr(execute, "PARK_RANGE", 0.05)
+    monkeypatch.setattr(traffic, "PARK_RANGE", 0.05)
     sc = _scenario()
     report = _run(dataclasses.replace(sc, objects=sc.objects[:1]), replan=False)
     assert report.delivered == ()
@@ -105,3 +105,26 @@ def test_two_arms_two_mobiles_executes_the_plan() -> None:
     _check_complete(report)
     assert report.delivered == ("object1", "object2", "object3")
     assert [(m.ee, m.for_ee) for m in report.parking] == [("M2", "M1")]
+
+
+def test_every_merged_action_knows_its_step_and_a_plan_read_from_json_gets_them_back() -> None:
+    from mhandling.io.inputs import domain_of
+    from mhandling.plans.commands import with_steps
+    from mhandling.plans.plan import ActionType, plan_from_json
+
+    scenario = _scenario()
+    plan = plan_with_kinematics(scenario).plan
+    for c in plan.commands:
+        for a in c.actions:
+            assert a.step is not None
+            step = plan.object(a.object).steps[a.step]
+            if a.type is ActionType.GRASP:
+                assert step.is_transition and step.target.ee == a.ee
+            elif a.type is ActionType.UNGRASP:
+                assert step.is_transition and step.source.ee == a.ee
+    # the step is not written: the plan JSON is as it was; reading it back, the steps are found
+    assert all("step" not in a for c in plan.to_json()["commands"] for a in c["actions"])
+    read = plan_from_json(plan.to_json(), "plan.json")
+    assert {a.step for c in read.commands for a in c.actions} == {None}
+    steps = [a.step for c in with_steps(domain_of(scenario), read).commands for a in c.actions]
+    assert steps == [a.step for c in plan.commands for a in c.actions]

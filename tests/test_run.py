@@ -24,9 +24,10 @@ from mhandling.pipeline import (
     run_command,
     run_scenario,
 )
-from mhandling.sim.execution import executor as execute
+from mhandling.sim.execution import traffic
 from mhandling.sim.execution.executor import execute_kinematic
 from mhandling.sim.video import VideoRecorder, expected_frames
+from mhandling.sim.worlds.kinematic import KinematicWorld
 
 DT = 0.02
 
@@ -126,7 +127,7 @@ def test_run_command_exits_1_when_an_object_is_not_delivered(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     # as in test_execute: with no room to give way, object1's base motion fails
-    monkeypatch.setattr(execute, "PARK_RANGE", 0.05)
+    monkeypatch.setattr(traffic, "PARK_RANGE", 0.05)
     path = tmp_path / "one.yaml"
     data = yaml.safe_load(bundled_scenarios()["two_arms_two_mobiles"].read_text())
     data["objects"] = data["objects"][:1]
@@ -148,7 +149,7 @@ def test_run_command_exits_1_on_a_collision_and_lists_them(
 ) -> None:
     # every contact of object1 counts (not only those deeper than 5 mm): it is delivered, but
     # it touches its tables and M1's tray while it is handed over, two collisions in all
-    monkeypatch.setattr(execute, "PENETRATION", -1e-3)
+    monkeypatch.setattr(KinematicWorld, "penetration", -1e-3)
     monkeypatch.setattr(run_module, "LISTED", 1)
     path = tmp_path / "one.yaml"
     path.write_text(yaml.safe_dump(_one_object_data()))

@@ -52,7 +52,7 @@ __getattr__ = moved_names(
         "check_costs": _BENCH,
         "collision_model": _VALIDITY,
         "default_limits": _PATHS,
-        "gripper_geoms": _VALIDITY,
+        "gripper_geoms": "mhandling.sim.collision",
         "motion_table": _BENCH,
         "plan_arm": _ARM,
         "plan_base": _BASE,

@@ -1,10 +1,10 @@
 """The collision check of one arm of a scene (:class:`ArmValidity`) and the models it runs on.
 
-:func:`collision_model` (a scene's model without its visual geoms, cached per scene),
-:func:`gripper_geoms` (the geoms that may touch the object an arm takes), and
+:func:`collision_model` (a scene's model without its visual geoms, cached per scene) and
 :class:`ArmValidity`: one configuration (:meth:`~ArmValidity.is_valid`) or a whole straight
 segment by conservative advancement (:meth:`~ArmValidity.segment_valid`), on a bitmask-filtered
-copy of the model (:func:`mhandling.sim.collision.focus_model`). See docs/conversion.md.
+copy of the model (:func:`mhandling.sim.collision.focus_model`), whose gripper may touch what
+it takes (:func:`mhandling.sim.collision.handling_geoms`). See docs/conversion.md.
 """
 
 from __future__ import annotations
@@ -23,6 +23,8 @@ from mhandling.sim.collision import (
     FocusedModel,
     focus_model,
     geom_label,
+    gripper_root,
+    handling_geoms,
     set_collision_fields,
     subtree_mask,
 )
@@ -86,22 +88,6 @@ def _entity_bodies(model: mujoco.MjModel, entity: str) -> np.ndarray:
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or ""
         out[b] = name.startswith(prefix)
     return out
-
-
-def _gripper_root(model: mujoco.MjModel, ee: str) -> int:
-    """The body of arm ``ee``'s gripper (``E/gripper/gripper_base``), or its last link's when
-    the model has no gripper."""
-    gripper = body_id(model, f"{names.gripper_prefix(ee)}gripper_base")
-    if gripper >= 0:
-        return gripper
-    return int(model.jnt_bodyid[model.joint(names.arm_joints(ee)[-1]).id])
-
-
-def gripper_geoms(model: mujoco.MjModel, ee: str) -> np.ndarray:
-    """Boolean mask over the geoms of arm ``ee``'s gripper (mount, palm, fingers, pads: the
-    subtree of ``E/gripper/gripper_base``), the only geoms of an arm that may touch the object
-    it goes to take."""
-    return subtree_mask(model, _gripper_root(model, ee))[model.geom_bodyid]
 
 
 class ArmValidity:
@@ -177,8 +163,7 @@ class ArmValidity:
         self.upper: np.ndarray = ranges[:, 1].copy()
 
         moving_bodies = subtree_mask(model, int(model.jnt_bodyid[ids[0]]))
-        self._gripper = _gripper_root(model, ee)
-        gripper_bodies = subtree_mask(model, self._gripper)
+        self._gripper = gripper_root(model, ee)
 
         carried_bodies = np.zeros(model.nbody, dtype=bool)
         self._held_body = -1
@@ -220,7 +205,7 @@ class ArmValidity:
             model,
             moving_bodies[gb],
             carried=carried_bodies[gb],
-            skipped=gripper_bodies[gb],
+            skipped=handling_geoms(model, ee),  # the contact rule
             taken=taken_bodies[gb],
             ignored=ignored_bodies[gb],
         )
