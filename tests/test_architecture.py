@@ -207,3 +207,49 @@ def test_public_names_keep_working() -> None:
     assert ExpertPolicy.__module__ == "mhandling.policies.expert"
     assert HandlingEnv.__module__ == "mhandling.envs.handling"
     assert callable(plan_domain) and callable(validate_plan)
+
+
+def _calls(name: str) -> list[str]:
+    """Where the package calls a function named ``name`` (as ``name(...)`` or ``x.name(...)``)."""
+    found = []
+    for module, tree in _trees():
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Call):
+                f = node.func
+                called = f.id if isinstance(f, ast.Name) else getattr(f, "attr", None)
+                if called == name:
+                    found.append(module)
+    return found
+
+
+def _definitions(name: str) -> list[str]:
+    """The modules that define a function or class named ``name``."""
+    return [
+        module
+        for module, tree in _trees()
+        for node in ast.walk(tree)
+        if isinstance(node, ast.FunctionDef | ast.ClassDef) and node.name == name
+    ]
+
+
+def test_one_planning_entry_point() -> None:
+    """Outside the planning package everything plans through
+    :func:`mhandling.planning.solve.solve`, not the queue planner or the orders directly."""
+    direct = [m for n in ("plan_domain", "plan_ordered") for m in _calls(n)]
+    assert all(m.startswith("mhandling.planning.") for m in direct), direct
+
+
+def test_one_scenario_to_domain_rule() -> None:
+    """A scenario becomes a domain in one place: :func:`mhandling.io.inputs.domain_of`."""
+    assert set(_calls("to_memory")) == {"mhandling.io.inputs"}  # scenario -> database
+    assert set(_calls("domain_from_db")) <= {"mhandling.io.inputs", "mhandling.io.database"}
+    assert _definitions("domain_of") == ["mhandling.io.inputs"]
+
+
+def test_one_step_to_action_rule_and_one_contact_rule() -> None:
+    """The actions of a step come from :mod:`mhandling.plans.commands` only, and which geoms
+    may touch what an arm takes from :mod:`mhandling.sim.collision` only."""
+    assert _definitions("step_actions") == ["mhandling.plans.commands"]
+    assert not _definitions("_step_of")
+    for name in ("gripper_geoms", "handling_geoms", "ContactRule"):
+        assert _definitions(name) == ["mhandling.sim.collision"], name

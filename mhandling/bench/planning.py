@@ -24,7 +24,8 @@ from rich.console import Console
 from rich.table import Table
 
 from mhandling.planning.generate import line_factory
-from mhandling.planning.planner import PlanStats, plan_domain
+from mhandling.planning.planner import PlanStats
+from mhandling.planning.solve import solve
 from mhandling.plans.validate import validate_plan, violations
 
 #: (arms, mobile robots, conveyors, objects): factories of growing size ...
@@ -122,7 +123,8 @@ def run_one(
     stats = PlanStats()
     c0 = time.process_time()
     t0 = time.perf_counter()
-    plan = plan_domain(domain, planner, stats=stats, check=False)  # validated below, not raised
+    # validated below, not raised
+    plan = solve(domain, planner, stats=stats, check=False, annotate=False)
     total = time.perf_counter() - t0
     cpu = time.process_time() - c0
     broken = tuple(str(v) for v in violations(plan, domain))
@@ -267,7 +269,7 @@ def profile_plan(
     domain = line_factory(n_arms, n_mobiles, n_objects, seed)
     profiler = cProfile.Profile()
     profiler.enable()
-    plan_domain(domain, planner)
+    solve(domain, planner, annotate=False)
     profiler.disable()
     out = io.StringIO()
     pstats.Stats(profiler, stream=out).sort_stats("tottime").print_stats(top)
@@ -327,14 +329,13 @@ def quality_one(
 ) -> QualityRow:
     """Plan one small factory with ``fifo``, ``search`` and ``cpsat`` and compare them."""
     from mhandling.planning.cpsat import CpsatInfo, plan_cpsat
-    from mhandling.planning.order import plan_ordered
     from mhandling.planning.solve import annotate_bound
 
     domain = line_factory(arms, mobiles, objects, seed)
     t0 = time.perf_counter()
-    fifo = plan_ordered(domain, "sipp", "fifo")
+    fifo = solve(domain, "sipp", "fifo", annotate=False)
     t1 = time.perf_counter()
-    search = plan_ordered(domain, "sipp", "search", time_limit=search_time)
+    search = solve(domain, "sipp", "search", time_limit=search_time, annotate=False)
     t2 = time.perf_counter()
     info = CpsatInfo()
     cpsat = plan_cpsat(domain, time_limit=cpsat_time, incumbent=search, info=info)

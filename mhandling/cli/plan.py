@@ -254,7 +254,7 @@ def gantt(
 ) -> None:
     """Draw end-effector occupation over time: one row per end-effector, one colour per object."""
     from mhandling.io.inputs import load_input
-    from mhandling.planning.planner import plan_domain
+    from mhandling.planning.solve import solve
     from mhandling.plans.gantt import gantt_chart
     from mhandling.plans.plan import load_plan_json
 
@@ -265,6 +265,6 @@ def gantt(
         _check_choice(planner, Planner, "--planner", QUEUE_PLANNERS)
         _check_choice(timing, Timing, "--timing")
         dom = load_input(input).domain
-        result = plan_domain(dom, planner, timing=timing)
+        result = solve(dom, planner, timing=timing, annotate=False)
     write(output, lambda p: gantt_chart(result, dom, p))
     console.print(f"Gantt chart -> {output}")

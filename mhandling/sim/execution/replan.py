@@ -38,7 +38,7 @@ class Replanner(Protocol):
 
 @dataclass
 class DomainReplanner:
-    """The default :class:`Replanner`: :func:`~mhandling.planning.planner.plan_domain` with
+    """The default :class:`Replanner`: :func:`~mhandling.planning.solve.solve` with
     ``planner`` and the kinematic check of every arc (``checker``; made for ``scene`` when
     first needed)."""
 
@@ -47,9 +47,9 @@ class DomainReplanner:
     checker: KinematicChecker | None = None
 
     def __call__(self, domain: Domain) -> Plan:
-        from mhandling.planning.planner import plan_domain
+        from mhandling.planning.solve import solve
 
-        return plan_domain(domain, self.planner, checker=self.kinematic_checker())
+        return solve(domain, self.planner, checker=self.kinematic_checker(), annotate=False)
 
     def kinematic_checker(self) -> KinematicChecker:
         """The checker (made when first needed)."""
