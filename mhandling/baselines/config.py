@@ -18,6 +18,7 @@ from typing import Any, cast
 import yaml
 
 from mhandling.errors import BaselineConfigError, RunError
+from mhandling.io.checks import load_yaml, read_text
 from mhandling.io.resources import data_dir
 
 #: First seed of the evaluation episodes; training seeds must stay below it.
@@ -123,10 +124,10 @@ def load_config(algo: str, env_id: str, folder: str | Path | None = None) -> Bas
     """The settings of ``algo`` for ``env_id`` from ``<folder>/<algo>.yml``."""
     path = config_path(algo, folder)
     source = str(path)
+    # plain YAML: the bundled configs share their settings through anchors and merge keys,
+    # more than the scenario reader's limit of aliases allows
     try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise BaselineConfigError(source, "", f"cannot read file ({exc.strerror})") from None
+        data = yaml.safe_load(read_text(path, BaselineConfigError))
     except yaml.YAMLError as exc:
         raise BaselineConfigError(source, "", f"not valid YAML ({exc})") from None
     if not isinstance(data, dict):
@@ -272,3 +273,17 @@ def parse_entry(
         hyperparameters=hyper,
         source=source,
     )
+
+
+def read_run_config(run: str | Path) -> dict[str, Any]:
+    """The ``config.yml`` that ``mhandling train`` writes into a run (or policy) folder, read
+    with the package's validated YAML reader (:func:`mhandling.io.checks.load_yaml`).
+
+    Raises:
+        BaselineConfigError: The file cannot be read, is not YAML or is not a mapping.
+    """
+    path = Path(run) / "config.yml"
+    data = load_yaml(path, BaselineConfigError)
+    if not isinstance(data, dict):
+        raise BaselineConfigError(str(path), "", "expected a mapping of settings")
+    return data

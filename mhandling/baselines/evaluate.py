@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from mhandling.baselines.config import EVAL_SEED
+from mhandling.baselines.config import EVAL_SEED, read_run_config
 from mhandling.errors import RunError
 from mhandling.io import jsonout
 from mhandling.options import PolicyName
@@ -83,10 +83,8 @@ def evaluate(
     kwargs = dict(env_kwargs or {})
     if str(policy) not in tuple(PolicyName):
         saved = find_saved(policy)
-        import yaml
-
         kwargs = {
-            **yaml.safe_load((saved.folder / "config.yml").read_text()).get("env_kwargs", {}),
+            **read_run_config(saved.folder).get("env_kwargs", {}),
             **kwargs,
         }
     if mode != "abstract":

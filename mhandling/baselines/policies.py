@@ -20,10 +20,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import yaml
 
-from mhandling.baselines.config import ALGOS, algo_class
-from mhandling.errors import RunError
+from mhandling.baselines.config import ALGOS, algo_class, read_run_config
+from mhandling.errors import BaselineConfigError, RunError
 from mhandling.options import PolicyName
 from mhandling.policies.greedy import GreedyDispatch
 
@@ -77,9 +76,9 @@ def find_saved(path: str | Path) -> SavedPolicy:
     if not cfg_file.is_file():
         raise RunError(f"{folder}: config.yml is missing (not a run or policy folder)")
     try:
-        cfg = yaml.safe_load(cfg_file.read_text())
+        cfg = read_run_config(folder)
         algo, env = cfg["algo"], cfg["env"]
-    except (yaml.YAMLError, TypeError, KeyError):
+    except (BaselineConfigError, KeyError):
         raise RunError(f"{cfg_file}: not a run configuration (algo and env expected)") from None
     if algo not in ALGOS:
         raise RunError(f"{cfg_file}: unknown algorithm {algo!r}")

@@ -27,6 +27,7 @@ from mhandling.baselines.config import (
     check_algo,
     env_key,
     load_config,
+    read_run_config,
 )
 from mhandling.errors import RunError, TrainingInterrupted
 
@@ -69,7 +70,7 @@ def run_folders(out: Path, algo: str, env: str) -> list[Path]:
 
 
 def _config_of_run(run: Path) -> BaselineConfig:
-    data = yaml.safe_load((run / "config.yml").read_text())
+    data = read_run_config(run)
     fields = {k: data[k] for k in BaselineConfig.__dataclass_fields__ if k in data}
     return BaselineConfig(**fields)
 
@@ -193,7 +194,7 @@ def train(
             raise RunError(f"{out / algo}: no run of {algo} on {env_key(env_id)} to resume")
         run = runs[-1]
         cfg = _config_of_run(run)
-        seed = int(yaml.safe_load((run / "config.yml").read_text()).get("seed", seed))
+        seed = int(read_run_config(run).get("seed", seed))
     else:
         cfg = load_config(algo, env_id, config_dir)
     if steps is not None:
