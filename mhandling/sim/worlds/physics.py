@@ -1,86 +1,10 @@
 """The physics world of the executor: MuJoCo dynamics instead of set joint positions.
 
-:class:`PhysicsWorld` keeps one ``MjData`` of a scene and advances it with ``mj_step`` on its
-own copy of the scene's model (grasps write its welds' ``eq_data``, approaches its contact
-bitmasks; the scene's model stays as it was, for planning). The executor drives it through a
-few calls, as it drives its kinematic world:
-
-* :meth:`PhysicsWorld.set_joint_targets` per running trajectory and control step: the joints'
-  position actuators get the trajectory's position plus velocity feedforward as their target,
-  ``ctrl = q + (kv / kp) q̇`` (a MuJoCo ``position`` actuator's force is
-  ``kp (ctrl - q) - kv q̇``, so this is a PD law on the position and velocity errors), and
-  ``qfrc_applied`` gets the inertial feedforward ``M(q) q̈`` of the tracked joints, ``q̈``
-  taken from the change of the commanded velocity. Gravity is compensated by the arm models
-  (``actuatorgravcomp``, ``gravcomp`` bodies). Joints without a running trajectory keep their
-  last target.
-* :meth:`PhysicsWorld.step` advances one control step in substeps of the model's timestep
-  (0.002 s in generated scenes); within it the targets follow a constant acceleration from
-  the previous commanded velocity to the new one (corrected to end at the new position), so
-  the velocity feedforward is that of the substep, not of the step's end; the inertial
-  feedforward adds the Coriolis and centrifugal forces (``qfrc_bias`` less gravity, which the
-  models compensate) and the joints' own damping at the step's mean commanded velocity (a
-  conveyor's pallet slide has 5 N s/m). A pallet drive's control range reaches
-  :data:`~mhandling.sim.scene.builder.PALLET_LEAD` beyond the pallet's travel, so that the velocity
-  lead of its target is not clipped near the belt's ends (clipped, the pallet lagged 15 mm).
-  A joint at rest (no trajectory) within :data:`HOLD_SNAP` of its set
-  point, and nearly still, is then set onto it: the position servo would take seconds to
-  close the last fraction of a millimetre, and the motion planners, which start from where a
-  robot stands and test it on a 5 cm occupancy grid, must find it where it was sent (a mobile
-  robot 10⁻⁷ m off its goal can otherwise overlap a cell its goal did not). Positions and
-  contacts are computed afterwards (``mj_forward``); the executor's collision check reads
-  the contacts of every substep (:meth:`PhysicsWorld.step_contacts`), deeper than
-  :attr:`PhysicsWorld.penetration`.
-* :meth:`PhysicsWorld.approach`: an arm starts its move to take an object. Until it lets go
-  of the object again, its gripper and that object do not collide (one contact bit per arm:
-  every colliding geom gets all bits, the object loses the arm's, the gripper keeps only its
-  own). That is the motion planner's premise: the object an arm goes to take is no obstacle
-  to its gripper (its links collide with it as with any object, and the executor reports
-  it when they touch, :mod:`mhandling.sim.execution.executor`), and the straight joint-space
-  approach
-  may brush it; pushed by the passing fingers, a 0.3 kg cylinder would be knocked out of its
-  grasp.
-* :meth:`PhysicsWorld.attach` (the executor's call when an object changes holder) grasps
-  with an arm (:meth:`PhysicsWorld.grasp`) and puts down on a passive holder
-  (:meth:`PhysicsWorld.release`); :meth:`PhysicsWorld.check_grasp` tells beforehand whether
-  the object is within the gripper's reach.
-* :meth:`PhysicsWorld.grasp`: the object's weld equality to the arm's
-  ``gripper_base`` (one per object and active end-effector, see :mod:`mhandling.sim.scene.builder`)
-  gets the relative pose that the two bodies have now, so the object does not jump, and is
-  switched on; the gripper closes to :data:`GRIP_CLEARANCE` short of the object (the nearer
-  pad, measured with ``mj_geomDistance``): the weld holds, the fingers show the grasp, and an
-  arm that has let go leaves without touching the object before its fingers are open again.
-  An object farther than :data:`GRASP_REACH` from the tool centre point cannot be grasped
-  (:class:`GraspError`, a :class:`~mhandling.sim.motion.errors.MotionError`, from
-  :meth:`PhysicsWorld.check_grasp`). A previous arm holder lets go (an exchange between two
-  hands).
-* :meth:`PhysicsWorld.release` puts an object down on a passive holder (a table, a tray, a
-  pallet): the weld is switched off and the gripper opens. The orientation on release is the
-  kinematic executor's choice: the object is set to the pose its new state requires, lifted
-  by :data:`RELEASE_LIFT`, at rest, when that pose is within :data:`RELEASE_SNAP` of where
-  the hand holds it (the turn about the vertical that the inverse kinematics leaves free for
-  round objects is not carried onto the holder); otherwise it is let go where it is. Every
-  release's distance is recorded (:attr:`PhysicsWorld.release_jumps`). From then on gravity
-  and contacts keep it on its holder: nothing but friction ties a resting object to a table,
-  a tray or a pallet.
-* Resting objects stay on moving holders by friction (0.8 on trays, pallets and objects) and,
-  for the ball, by rolling friction: tray and pallet geoms have a rolling friction of
-  :data:`ROLLING_FRICTION` m (a rubber mat), which keeps a 4 cm ball (``condim`` 6) from
-  rolling below ``0.01 g / 0.04 = 2.5 m/s²``, five times the mobile robots' planned 0.5 m/s².
-  Surfaces objects rest on (table tops, trays, pallets, shelves) have a contact margin of
-  1 mm, so resting objects float a little under 1 mm above them instead of sinking 0.1 mm
-  in: the planners' collision checks (0.1 mm) would otherwise see an object just grasped from
-  a table as colliding with it.
-* :meth:`PhysicsWorld.settle` steps with the targets held until every object is at rest
-  (speeds below :data:`REST_SPEED` and :data:`REST_SPIN` for :data:`REST_TIME`), at most
-  :data:`SETTLE_TIME`; the executor calls it before its delivery check, which keeps the
-  kinematic executor's tolerances (2 cm, 5°).
-
-:attr:`PhysicsWorld.tracking_error` (a :class:`TrackingError`) bounds the tracking: the
-largest distance of a tracked joint from its target at the end of a control step, per kind
-of joint. Measured on the runs of ``two_arms_two_mobiles`` and ``two_arms_one_mobile``: arm
-joints 4.4 mrad, base position 0.4 mm, base heading 6.4 mrad.
-
-Times in seconds, lengths in metres, angles in radians.
+:class:`PhysicsWorld` advances one ``MjData`` with ``mj_step`` on its own copy of the scene's
+model: position actuators with velocity and inertial feedforward, welds for grasps.
+:class:`TrackingError` holds its largest tracking errors; :class:`GraspError` is a grasp out
+of reach. The module constants are its tolerances. Times in seconds, lengths in metres,
+angles in radians. See docs/execution.md#physics-mode.
 """
 
 from __future__ import annotations
@@ -182,9 +106,10 @@ def _kind(joint: str) -> str:
 
 
 class PhysicsWorld(KinematicWorld):
-    """One scene advanced by MuJoCo's dynamics (see the module docstring). It reads the state
-    as the kinematic world does (``object_pose``, ``holder_of``, ``joint_positions``) and
-    changes it its own way.
+    """One scene advanced by MuJoCo's dynamics (docs/execution.md#physics-mode). It reads the
+    state as the kinematic world does (``object_pose``, ``holder_of``, ``joint_positions``)
+    and changes it its own way. The executor drives it through the calls of
+    :class:`~mhandling.sim.worlds.protocol.World`, as it drives its kinematic world.
 
     Args:
         scene: The scene. Its model's ``eq_data`` of the grasp welds is written on grasps.
@@ -267,6 +192,11 @@ class PhysicsWorld(KinematicWorld):
         """Targets for the end of the next control step: positions ``q`` [rad or m] and
         velocities ``qdot`` of the joints at qpos addresses ``qadr``.
 
+        Each joint's position actuator gets ``ctrl = q + (kv / kp) q̇`` (a PD law on the
+        position and velocity errors), and ``qfrc_applied`` the inertial feedforward
+        ``M(q) q̈``, ``q̈`` taken from the change of the commanded velocity. Joints without a
+        target keep their last one.
+
         Raises:
             KeyError: A joint without a position actuator.
         """
@@ -288,7 +218,15 @@ class PhysicsWorld(KinematicWorld):
 
     def step(self, dt: float) -> None:
         """Advance ``dt`` [s] (a whole number of model timesteps, at least one), then compute
-        positions and contacts."""
+        positions and contacts (``mj_forward``).
+
+        Within the step the targets follow a constant acceleration from the previous
+        commanded velocity to the new one (corrected to end at the new position); the
+        inertial feedforward adds the Coriolis and centrifugal forces (``qfrc_bias`` less
+        gravity, which the models compensate) and the joints' own damping at the step's mean
+        commanded velocity. Afterwards a joint at rest (no trajectory) within
+        :data:`HOLD_SNAP` of its set point, and slower than :data:`HOLD_SNAP_SPEED`, is set
+        onto it. The contacts of every substep are kept for :meth:`step_contacts`."""
         model, data = self.model, self.data
         n = max(1, round(dt / model.opt.timestep))
         h = n * model.opt.timestep
@@ -369,7 +307,8 @@ class PhysicsWorld(KinematicWorld):
 
     @property
     def tracking_error(self) -> TrackingError:
-        """The largest tracking errors so far."""
+        """The largest tracking errors so far: the largest distance of a tracked joint from its
+        target at the end of a control step, per kind of joint."""
         return TrackingError(**self._err)
 
     # ---------------------------------------------------------------- objects
@@ -387,7 +326,8 @@ class PhysicsWorld(KinematicWorld):
         self.holders[obj] = Holder(ee, site, r.T @ (now.pos - p), r.T @ now.matrix)
 
     def check_grasp(self, obj: str, ee: str, point: np.ndarray | None = None) -> None:
-        """Whether arm ``ee`` can grasp ``obj`` where both are now.
+        """Whether arm ``ee`` can grasp ``obj`` where both are now (asked before
+        :meth:`grasp`).
 
         Args:
             obj: The object.
@@ -409,8 +349,14 @@ class PhysicsWorld(KinematicWorld):
             raise GraspError(ee, obj, gap)
 
     def grasp(self, obj: str, ee: str) -> None:
-        """Arm ``ee`` grasps ``obj`` where it is now: the weld keeps the relative pose of the
-        moment, the fingers close (see the module docstring); a previous arm lets go.
+        """Arm ``ee`` grasps ``obj`` where it is now; a previous arm holder lets go.
+
+        The object's weld equality to the arm's ``gripper_base`` (one per object and active
+        end-effector, see :mod:`mhandling.sim.scene.builder`) gets the relative pose that the
+        two bodies have now, so the object does not jump, and is switched on. The gripper
+        closes to :data:`GRIP_CLEARANCE` short of the object (the nearer pad, measured with
+        ``mj_geomDistance``): the weld holds, and an arm that has let go leaves without
+        touching the object before its fingers are open again.
 
         Raises:
             KeyError: ``ee`` has no weld for ``obj`` (not an arm, or the object type is not
@@ -436,7 +382,10 @@ class PhysicsWorld(KinematicWorld):
 
     def approach(self, obj: str, ee: str) -> None:
         """Arm ``ee`` starts its move to grasp ``obj``: until it lets go of it again, its
-        gripper passes through ``obj`` (see the module docstring)."""
+        gripper passes through ``obj``; its links still collide with it.
+
+        One contact bit per arm: every colliding geom has all bits, the object loses the
+        arm's bit, the arm's gripper keeps only its own."""
         previous = self._untouched.get(obj)
         if previous is not None and previous != ee:
             self._touch(obj)
@@ -449,8 +398,10 @@ class PhysicsWorld(KinematicWorld):
         set_collision_fields(self.model, self._gripper_geoms[ee], contype=bit, conaffinity=bit)
 
     def release(self, obj: str, ee: str, pose: Pose) -> None:
-        """Put ``obj`` down on passive holder ``ee`` at ``pose`` (see the module docstring):
-        its arm lets go, and it is set to ``pose`` when that is within :data:`RELEASE_SNAP`."""
+        """Put ``obj`` down on passive holder ``ee`` at ``pose``: its arm's weld is switched off
+        and the gripper opens. The object is set to ``pose``, lifted by :data:`RELEASE_LIFT`,
+        at rest, when that is within :data:`RELEASE_SNAP` of where it is; otherwise it is let
+        go where it is. The distance is recorded in :attr:`release_jumps`."""
         del ee  # the holder is whatever the object rests on
         holder = self._welded.get(obj)
         if holder is not None:
@@ -468,8 +419,9 @@ class PhysicsWorld(KinematicWorld):
         self.release_jumps.append((obj, jump))
 
     def settle(self, dt: float = 0.02, max_time: float = SETTLE_TIME) -> float:
-        """Step with the targets held until every object rests (see the module docstring) or
-        ``max_time`` [s] passed; returns the simulated time taken [s]."""
+        """Step with the targets held until every object rests (slower than :data:`REST_SPEED`
+        and :data:`REST_SPIN` for :data:`REST_TIME`) or ``max_time`` [s] passed; returns the
+        simulated time taken [s]. The executor calls it before its delivery check."""
         model, data = self.model, self.data
         dofs = []
         for info in self.scene.objects.values():
