@@ -1,46 +1,11 @@
 """Collisions: THE contact rule (what may touch what) and focused copies of a MuJoCo model.
 
-The contact rule (:func:`handling_geoms`, :class:`ContactRule`): an arm's gripper (mount,
-palm, fingers, pads) may touch the object it holds or goes to take, its links may not; a
-passive holder (table, tray, pallet) may touch what it holds or is handing over; two
-end-effectors never touch; two objects touch only when neither is held by an arm. The arm
-planner (:func:`~mhandling.sim.motion.arm.plan_arm`, through :func:`handling_geoms`) and
-the executor's contact check (:class:`ContactRule`) both follow it.
-
-Focused models, collision checks that only look at what moves: bitmask-filtered copies.
-
-A planner asks, thousands of times, whether one arm (and what it carries) touches anything at a
-configuration. :func:`mujoco.mj_collision` on the whole scene would also compute every contact
-between things that do not move (objects resting on tables, mobile robots standing on the
-floor), and filtering those out in Python costs more than the check itself. :func:`focus_model`
-instead returns a copy of the model whose collision bitmasks are rewritten so that the narrow
-phase only produces the contacts that matter. Two geoms collide when
-``(contype1 & conaffinity2) | (contype2 & conaffinity1)`` is not zero; with ``B1`` and ``B2``
-two collision bits that no geom of the model uses:
-
-=============================  =========================  ==================================
-geoms                          contype                    conaffinity
-=============================  =========================  ==================================
-moving (arm, gripper)          own bits ``| B1``          own bits (``| B2`` unless skipped)
-carried (a held object)        ``B1 | B2``                0
-taken (the object to grasp)    ``B2``                     0
-environment that could meet    0                          ``B1``
-  a moving or carried geom
-every other geom (ignored)     0                          0
-=============================  =========================  ==================================
-
-So environment pairs never collide; a moving geom meets every environment geom it could meet
-before, and other moving geoms through their own bits (self-collision, where MuJoCo's
-parent-child filter and ``<exclude>`` pairs still apply); a carried geom meets the environment
-and the moving geoms except the *skipped* ones (the gripper that holds it), and never another
-carried geom. A *taken* geom (the object an arm goes to grasp) meets only the moving geoms
-that are not skipped: the arm's links collide with it, its gripper (fingers, pads, palm,
-mount) may touch it. ``B2`` is only needed with a carried or taken set. When the model has no
-spare bits, or an
-explicit ``<pair>`` joins geoms the masks cannot silence, :attr:`FocusedModel.needs_filter`
-says so and :meth:`FocusedModel.relevant` sorts the contacts in Python instead.
-
-:class:`mhandling.bench.sim.ArmCollisionChecker` uses the same copy with only a moving set.
+:class:`ContactRule` and :func:`handling_geoms` hold the contact rule, which the arm planner
+(:func:`~mhandling.sim.motion.arm.plan_arm`) and the executor's contact check both follow.
+:func:`focus_model` returns a :class:`FocusedModel`: a copy whose collision bitmasks only
+produce the contacts of a moving set. :func:`set_collision_fields` is the one writer of
+collision fields. Lengths in metres.
+See docs/conversion.md#focused-collision-models-and-the-contact-rule.
 """
 
 from __future__ import annotations
@@ -84,7 +49,8 @@ for _a, _b in (
 
 @dataclass(frozen=True)
 class FocusedModel:
-    """A copy of a model that only produces the contacts of a moving set (see the module text).
+    """A copy of a model that only produces the contacts of a moving set
+    (docs/conversion.md#focused-collision-models-and-the-contact-rule).
 
     Attributes:
         model: The rewritten copy (same bodies, joints and geoms as the original).
@@ -210,6 +176,12 @@ def focus_model(
 ) -> FocusedModel:
     """A copy of ``model`` whose collisions only involve the ``moving`` and ``carried`` geoms.
 
+    Two geoms collide when ``(contype1 & conaffinity2) | (contype2 & conaffinity1)`` is not
+    zero. With ``B1`` and ``B2`` two collision bits that no geom uses, moving geoms get
+    ``own bits | B1`` and ``own bits`` (``| B2`` unless skipped), carried ones ``B1 | B2`` and
+    0, taken ones ``B2`` and 0, the environment they could meet 0 and ``B1``, every other
+    geom 0 and 0. ``B2`` is only needed with a carried or taken set.
+
     Args:
         model: The model; it is not changed.
         moving: Boolean mask over the geoms that move (an arm and its gripper); geoms that do
@@ -222,7 +194,10 @@ def focus_model(
         ignored: Environment geoms that never count.
 
     Returns:
-        The rewritten copy and the geom classes (see the module text).
+        The rewritten copy and the geom classes. When the model has no spare bits, or an
+        explicit ``<pair>`` joins geoms the masks cannot silence,
+        :attr:`FocusedModel.needs_filter` is true and :meth:`FocusedModel.relevant` sorts
+        the contacts in Python instead.
     """
     n = model.ngeom
     collides = collision_geoms(model)
@@ -310,8 +285,13 @@ def handling_geoms(model: mujoco.MjModel, ee: str) -> np.ndarray:
 
 @dataclass
 class ContactRule:
-    """Which contacts between the entities of a scene are collisions during a run (the
-    module docstring's rule).
+    """Which contacts between the entities of a scene are collisions during a run: THE
+    contact rule.
+
+    An arm's gripper (mount, palm, fingers, pads) may touch the object it holds or goes to
+    take, its links may not; a passive holder (table, tray, pallet) may touch what it holds
+    or is handing over; two end-effectors never touch; two objects touch only when neither
+    is held by an arm.
 
     Attributes:
         scene: The scene.
