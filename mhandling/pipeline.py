@@ -1,38 +1,11 @@
 """Plan and execute a scenario in one go: :func:`run_scenario` and the ``mhandling run`` command.
 
-:func:`run_scenario` plans with :func:`plan_with_kinematics` (a :class:`KinematicPlan`),
-executes
-the plan with an :class:`~mhandling.sim.execution.executor.Executor` in the kinematic world or the
-physics
-world (:class:`~mhandling.sim.worlds.physics.PhysicsWorld`; ``mode``) (optionally recording a video
-with :class:`~mhandling.sim.video.VideoRecorder`) and returns the run report as a JSON-ready
-dict (format :data:`RUN_FORMAT`):
-
-* ``plan``: the plan (``Plan.to_json``); ``planned_makespan``, ``executed_makespan`` [s];
-  ``dispatch``: how the commands were started (``commands`` or ``dependencies``).
-* ``delivered``, ``undelivered``: object names, in plan order; ``skipped``: the objects the
-  planner skipped (they are in neither list: they were never executed).
-* ``objects``: per planned object, ``delivered``, its final ``pose`` (``position`` [m],
-  ``quaternion`` ``(w, x, y, z)``), ``position_error`` [m], ``orientation_error`` [rad],
-  ``delivered_at`` [s] or null, and ``failure``.
-* ``timeline``: ``end_effectors``: per end-effector, the ``planned`` and ``executed``
-  occupation intervals ``{object, start, end}`` [s] (``end`` null: held to the end, an
-  object's goal holder); ``actions``: every action executed or skipped, in the order it
-  started: what it is, its planned ``planned_start`` and ``planned_end`` (in the time of the
-  plan it came from: after a replan, from the replan's time) and its ``executed_start`` and
-  ``executed_end``, and whether it was ``skipped``; ``parking``: the moves of idle mobile
-  robots out of the way; ``events``: every progress line of the executor with its time.
-* ``replans``: each replanning after a failed motion (``t``, ``kind`` local or global,
-  ``object``, ``cause``, ``ok``, ``objects``, ``makespan`` of the new plan from ``t``);
-  ``failures``: the injected failure rules.
-* ``collisions``, ``removed_arcs`` (per object, the arcs the kinematic check rejected),
-  ``steps`` and ``dt``, ``video`` (the MP4 path or null).
-* ``physics``: null in the kinematic mode; in the physics mode the figures of
-  :meth:`~mhandling.sim.worlds.physics.PhysicsWorld.summary` (largest tracking errors, largest
-  release jump, settling time).
-
-Both modes report the same fields and check delivery with the same tolerances; ``mode``
-names the one run.
+:func:`plan_with_kinematics` plans with the kinematic check (a :class:`KinematicPlan`).
+:func:`run_scenario` executes that plan with an
+:class:`~mhandling.sim.execution.executor.Executor` in the kinematic or the physics world
+(``mode``), optionally records a video, and returns the run report (format
+:data:`RUN_FORMAT`). :func:`run_command` is the command. Times in seconds, lengths in metres.
+See docs/execution.md and docs/formats.md#run-report-mhandling-run1.
 """
 
 from __future__ import annotations
@@ -184,7 +157,12 @@ def run_scenario(
             ``"dependencies"`` (see :class:`~mhandling.sim.execution.executor.Executor`).
 
     Returns:
-        The report (see the module docstring); ``json.dumps`` takes it as it is.
+        The run report as a JSON-ready dict of format :data:`RUN_FORMAT` (its fields are in
+        docs/formats.md#run-report-mhandling-run1); ``json.dumps`` takes it as it is. Both
+        modes report the same fields and check delivery with the same tolerances; ``mode``
+        names the one run. ``physics`` holds the figures of
+        :meth:`~mhandling.sim.worlds.physics.PhysicsWorld.summary` in the physics mode, null
+        in the kinematic mode.
 
     Raises:
         RunModeError: ``mode`` is not one of :data:`~mhandling.options.RUN_MODES`.
