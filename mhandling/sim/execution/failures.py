@@ -1,20 +1,9 @@
 """Failures injected on purpose into an execution, to exercise replanning (Algorithm 2).
 
-A :class:`FailureRule` names what fails — an end-effector's motions, the motions for one object,
-or one arc (``"source -> target"`` as a :class:`~mhandling.plans.plan.Step` prints its states) — and
-when: from a time on, each time with a probability, at most a number of times. The
-:class:`FailureInjector` is consulted by the executor each time it is about to plan a motion;
-its random draws come from its own seeded generator, so a run is reproducible.
-
-Rules are written on the command line as ``key=value`` lists separated by commas, for example
-``ee=M1,after=3`` (M1's next motion from t = 3 s on fails, once), ``ee=M1,times=0`` (M1 is
-out of order: all its motions fail) or ``object=object2,probability=0.5,times=0`` (every
-motion for object2 fails with probability 0.5); see :func:`parse_rule`. :func:`check_rules`
-refuses a rule that can never fire in a factory: one that names an unknown end-effector, object
-or arc, an end-effector that makes no motions (a table), or a combination that no motion
-matches (an object whose graph has no arc of that end-effector).
-
-Times in seconds.
+:class:`FailureRule` names what fails and when, :class:`FailureInjector` decides for each
+motion, :func:`parse_rule` reads a rule from the command line (``ee=M1,after=3``) and
+:func:`check_rules` refuses a rule that can never fire. Times in seconds.
+See docs/execution.md#failure-rules.
 """
 
 from __future__ import annotations
@@ -90,7 +79,8 @@ def arc_text(step: Step) -> str:
 
 
 class FailureInjector:
-    """Decides, with its own seeded generator, whether a motion fails."""
+    """Decides, with its own seeded generator, whether a motion fails. The executor asks it
+    each time it is about to plan a motion; the seed makes a run reproducible."""
 
     def __init__(self, rules: Iterable[FailureRule] = (), seed: int = 0) -> None:
         self.rules = tuple(rules)
@@ -113,7 +103,10 @@ class FailureInjector:
 
 def parse_rule(text: str) -> FailureRule:
     """A rule from ``key=value,...`` (keys ``ee``, ``object``, ``arc``, ``after``,
-    ``probability``, ``times``).
+    ``probability``, ``times``), for example ``ee=M1,after=3`` (M1's next motion from t = 3 s
+    on fails, once), ``ee=M1,times=0`` (M1 is out of order: all its motions fail) or
+    ``object=object2,probability=0.5,times=0`` (every motion for object2 fails with
+    probability 0.5).
 
     Raises:
         FailureSpecError: An unknown key, a bad number, a probability outside [0, 1], a
@@ -166,7 +159,9 @@ def check_rules(rules: Iterable[FailureRule], domain: Domain) -> None:
 
     Raises:
         FailureRuleError: ``failure rule 'RULE': PROBLEM``, naming the unknown end-effector,
-            object or arc with the known ones, or why nothing matches.
+            object or arc with the known ones, an end-effector that makes no motions (a
+            table), or why nothing matches (an object whose graph has no arc of that
+            end-effector).
     """
     ees = {e.name: e for e in domain.end_effectors}
     objects = {o.name: o for o in domain.objects}
