@@ -1,19 +1,9 @@
-"""Do a scenario's workspaces agree with its scene? (issue "MuJoCo factory", point 3)
+"""Do a scenario's workspaces agree with its scene?
 
-For every workspace and every end-effector that the scenario says reaches it, the centre of
-the workspace must really be reachable in the scene:
-
-* an arm (or a mobile manipulator, base and arm together): an inverse-kinematics solution with
-  mink that puts the tool centre point at the centre, with the gripper pointing down, within
-  joint limits and free of collision (objects are ignored: they are there to be grasped);
-* a mobile robot with a tray: the robot can stand with its tray under the centre (tray height
-  within the workspace's z range, 5 cm tolerance) without touching the furniture;
-* a table or shelf: the centre lies over one of its pieces' surface, at a height within the
-  workspace's z range;
-* a conveyor belt: the centre lies over the belt within its pallet's travel.
-
-The results say which pairs fail and why; :func:`require_reachable` raises a
-:class:`~mhandling.errors.ScenarioError` naming the workspace and the end-effector.
+:func:`check_workspaces` checks that each end-effector reaches the centre of every workspace
+the scenario says it reaches (an arm by inverse kinematics, a mobile robot's tray, a table's
+surface, a conveyor's belt), one :class:`ReachCheck` per pair; :func:`require_reachable`
+raises on the first that fails. Lengths in metres. See docs/scenes.md#reachability.
 """
 
 from __future__ import annotations
@@ -55,7 +45,23 @@ class _Target:
 
 
 def check_workspaces(scene: Scene) -> list[ReachCheck]:
-    """Check every (workspace, end-effector) pair the scenario declares."""
+    """Check every (workspace, end-effector) pair the scenario declares: the centre of the
+    workspace must be reachable in the scene.
+
+    - An arm (or a mobile manipulator, base and arm together): an inverse-kinematics solution
+      with mink that puts the tool centre point at the centre, with the gripper pointing
+      down, within joint limits and free of collision (objects are ignored: they are there
+      to be grasped).
+    - A mobile robot with a tray: the robot can stand with its tray under the centre (tray
+      height within the workspace's z range, 5 cm tolerance: :data:`Z_TOL`) without touching the
+      furniture.
+    - A table or shelf: the centre lies over one of its pieces' surface, at a height within
+      the workspace's z range.
+    - A conveyor belt: the centre lies over the belt within its pallet's travel.
+
+    Returns:
+        One :class:`ReachCheck` per pair, saying whether it agrees and why not.
+    """
     out = []
     data = scene.data_at_home()
     for ws in scene.scenario.workspaces:
@@ -68,7 +74,11 @@ def check_workspaces(scene: Scene) -> list[ReachCheck]:
 
 
 def require_reachable(scene: Scene) -> list[ReachCheck]:
-    """:func:`check_workspaces`, raising on the first pair that disagrees."""
+    """:func:`check_workspaces`, raising on the first pair that disagrees.
+
+    Raises:
+        ScenarioError: Naming the workspace and the end-effector that does not reach it.
+    """
     checks = check_workspaces(scene)
     sc = scene.scenario
     for c in checks:
