@@ -1,18 +1,11 @@
 """The executor's loop: plans (the paper's section V) or single steps run in a world.
 
-:class:`Executor` runs the merged command sequence χ of a plan (:meth:`Executor.execute`, and
-:func:`execute_kinematic` for short), or single steps started one by one
-(:meth:`Executor.start_step`, what a Gymnasium environment does), against a clock of step
-``dt`` in a :class:`~mhandling.sim.worlds.protocol.World`. It ties its parts together:
-:mod:`~mhandling.sim.execution.dispatch` (which action waits for which),
-:mod:`~mhandling.sim.execution.traffic` (give-way, crossings, parking),
-:mod:`~mhandling.sim.execution.replan` (Algorithm 2, behind an injected replanner),
-:mod:`~mhandling.sim.execution.report` (what it reports) and the contact rule
-(:class:`~mhandling.sim.collision.ContactRule`); here it starts motions (to the configurations
-of each step's conversion, planned from where the robot is) and ends actions (objects change
-holder). The rules are in docs/execution.md.
-
-Times in seconds, lengths in metres, angles in radians unless said otherwise.
+:class:`Executor` runs a plan's merged commands χ (:meth:`Executor.execute`,
+:func:`execute_kinematic`) or single steps (:meth:`Executor.start_step`) in a
+:class:`~mhandling.sim.worlds.protocol.World`. Its parts: :mod:`~mhandling.sim.execution.dispatch`,
+:mod:`~mhandling.sim.execution.traffic`, :mod:`~mhandling.sim.execution.replan`,
+:mod:`~mhandling.sim.execution.report` and :class:`~mhandling.sim.collision.ContactRule`.
+Times in seconds, lengths in metres, angles in radians. See docs/execution.md.
 """
 
 from __future__ import annotations
