@@ -1,18 +1,10 @@
 """Merging timed object plans into the command sequence χ (section V of the paper).
 
-Each grasp transition of an object becomes a *transfer*: ``grasp`` by the end-effector that
-takes the object and ``ungrasp`` by the one that gives it. Each transfer is preceded by an
-*approach*: one ``move`` per movable participant towards the common location, the taker's empty
-move (from where it last released an object, or from its home) and the giver's move with the
-object (its displacement step, or a move inside the workspace when it took the object there).
-Displacements that do not lead straight into a transfer are moves of their own.
-Non-movable end-effectors (tables, shelves) do nothing and get no actions.
-
-The planned start of an empty move is as late as its travel time allows; the other actions start
-at their steps' times. Approaches, transfers and lone moves are ordered by the time at which they
-come together (an approach and its transfer at the transfer's start, a lone move at its end);
-consecutive ones whose planned intervals overlap run in parallel and form one command, the
-paper's "AND"; the next command begins once they have all ended.
+:func:`merge_commands` turns the planned objects into commands of *approaches* (moves),
+*transfers* (``grasp`` and ``ungrasp``) and lone moves; :func:`step_actions` is THE
+step→action rule, and each action keeps its step. :func:`with_steps` gives a plan read from
+JSON its steps back; :func:`describe` prints a command. Times in seconds.
+See docs/planners.md#merged-commands.
 """
 
 from __future__ import annotations
@@ -53,7 +45,13 @@ class _Group:
 
 
 def merge_commands(domain: Domain, objects: Iterable[ObjectPlan]) -> tuple[Command, ...]:
-    """The merged command sequence of the planned objects."""
+    """The merged command sequence of the planned objects.
+
+    The actions of each step come from :func:`step_actions`; non-movable end-effectors
+    (tables, shelves) get none. The planned start of an empty move is as late as its travel
+    time allows; the other actions start at their steps' times. The actions of one command
+    run in parallel (the paper's "AND"); the next command begins once they have all ended.
+    """
     planned = [o for o in objects if o.status is Status.PLANNED]
     queue = {o.name: i for i, o in enumerate(domain.objects)}
     ees = domain.ee_by_name
