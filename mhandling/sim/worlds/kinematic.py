@@ -1,16 +1,9 @@
-"""How the state of a scene changes during execution: the executor's world.
+"""How the state of a scene changes during execution: the executor's kinematic world.
 
-The :class:`~mhandling.sim.execution.executor.Executor` decides what moves and when; a *world*
-applies it
-to the MuJoCo state at every control step. :class:`KinematicWorld` is the paper's kinematic
-simulation: joints are set along their trajectories and ``mj_forward`` computes positions;
-objects are placed by setting their free joint so that they follow their holder (an arm's
-holding frame ``tcp``, a passive holder's surface frame) with the relative pose they had when
-taken. A physics world (``mhandling.sim.worlds.physics``) implements the same methods with
-actuators,
-``mj_step`` and weld equalities. Both satisfy :class:`~mhandling.sim.worlds.protocol.World`.
-
-Lengths in metres, times in seconds.
+:class:`KinematicWorld` is the paper's kinematic simulation: joints set along their
+trajectories, ``mj_forward``, and objects placed by their free joint so that they follow their
+:class:`Holder`. It satisfies :class:`~mhandling.sim.worlds.protocol.World`, as the physics
+world does. Lengths in metres, times in seconds. See docs/execution.md#grasps-and-releases.
 """
 
 from __future__ import annotations
@@ -38,6 +31,11 @@ class Holder:
 @dataclass
 class KinematicWorld:
     """Joints set directly, objects carried by setting their free joints (no dynamics).
+
+    The :class:`~mhandling.sim.execution.executor.Executor` decides what moves and when; the
+    world applies it at every control step. A held object follows its holder (an arm's
+    holding frame ``tcp``, a passive holder's surface frame) with the relative pose it had
+    when taken.
 
     Attributes:
         scene: The scene.
