@@ -458,7 +458,8 @@ class Executor:
 
     def _start(self, item: Queued) -> Task | None:
         """Start ``item`` now; None when it is a move whose goal is taken by something that
-        will move away (it waits, see :meth:`_blocked`)."""
+        will move away (it waits, see
+        :meth:`Motions.blocked <mhandling.sim.execution.motions.Motions.blocked>`)."""
         a, t = item.action, self.t
         if a.object in self.failed:
             return self._skipped(item)
