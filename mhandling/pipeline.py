@@ -38,7 +38,6 @@ names the one run.
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,8 +47,6 @@ from mhandling.errors import MhandlingError, PlanningError
 from mhandling.options import RUN_MODES, Dispatch, Mode
 
 if TYPE_CHECKING:
-    from rich.console import Console
-
     from mhandling.io.scenario import Scenario
     from mhandling.planning.domain import Arc, Domain
     from mhandling.planning.planner import PlanStats
@@ -64,8 +61,6 @@ RUN_FORMAT = "mhandling-run/1"
 #: control step of the execution [s] (the physics mode steps MuJoCo in substeps of the model's
 #: timestep within it)
 DT = 0.02
-#: collisions listed by ``mhandling run`` (the report has them all)
-LISTED = 10
 
 
 @dataclass(frozen=True)
@@ -365,30 +360,37 @@ def _action(x: ExecutedAction) -> dict[str, Any]:
 # --------------------------------------------------------------------------- command line
 
 
-def run_command(
+@dataclass(frozen=True)
+class RunInput:
+    """What ``mhandling run`` runs, checked before anything long starts.
+
+    Attributes:
+        scenario: The scenario.
+        domain: Its planning domain.
+        source: Where the input was read.
+    """
+
+    scenario: Scenario
+    domain: Domain
+    source: str
+
+
+def load_run(
     input: str,
     mode: str,
-    video: Path | None,
-    json_out: Path | None,
-    console: Console,
     *,
     failures: tuple[FailureRule, ...] = (),
-    seed: int = 0,
     dispatch: str = "commands",
-) -> int:
-    """``mhandling run``: plan and execute INPUT, print progress and a summary (with the first
-    :data:`LISTED` collisions), write the JSON report and the video. Returns 0 when every
-    object is delivered without a collision, 1 otherwise.
+    outputs: tuple[Path | None, ...] = (),
+) -> RunInput:
+    """Check what ``mhandling run`` was given before a long run: the mode and the dispatch,
+    INPUT (a scenario), the failure rules among its domain and that the folders of
+    ``outputs`` (None: not written) can be made.
 
     Raises:
         MhandlingError: Bad input (a failure rule that can never fire among it), an unknown or
-            unavailable mode, an unwritable file, a plan that its JSON cannot hold.
+            unavailable mode, an unwritable file.
     """
-    from rich.markup import escape
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-    from rich.table import Table
-    from rich.text import Text
-
     from mhandling.io.inputs import load_input
 
     check_mode(mode)
@@ -399,113 +401,84 @@ def run_command(
             f"{input}: a run needs a scenario (a bundled name or a YAML file), "
             "not a database or domain JSON, which hold no geometry"
         )
-    scenario = loaded.scenario
-    from mhandling.plans.validate import checked_json
     from mhandling.sim.execution.failures import check_rules
 
     check_rules(failures, loaded.domain)
-    if video is not None:
-        _check_writable(video)
-    if json_out is not None:
-        _check_writable(json_out)
-    started = time.perf_counter()
-    from mhandling.sim.render import ensure_gl
+    for path in outputs:
+        if path is not None:
+            _check_writable(path)
+    return RunInput(loaded.scenario, loaded.domain, loaded.source)
 
-    ensure_gl()
-    with console.status(f"{scenario.name}: planning with the kinematic check"):
-        planned = plan_with_kinematics(scenario, domain=loaded.domain)
+
+def plan_run(run: RunInput) -> KinematicPlan:
+    """Plan ``run``'s scenario with the kinematic check (:func:`plan_with_kinematics`)."""
+    return plan_with_kinematics(run.scenario, domain=run.domain)
+
+
+def check_planned(run: RunInput, planned: KinematicPlan) -> None:
+    """Check the plan of a run before it is executed.
+
+    Raises:
+        UndeliverableError: The planner skipped an object (no feasible path delivers it).
+        OutputError: A plan that its JSON cannot hold (times beyond the microsecond).
+    """
+    from mhandling.plans.validate import checked_json
+
     plan, checker = planned.plan, planned.checker
     if plan.skipped:
-        raise UndeliverableError(scenario.source, plan, checker.rejections)
+        raise UndeliverableError(run.scenario.source, plan, checker.rejections)
     rejected: dict[str, list[Any]] = {}
     for r in checker.rejections:
         rejected.setdefault(r.obj, []).append(r.arc)
-    checked_json(plan, loaded.domain, loaded.source, rejected)  # the plan of the report
-    total = sum(len(c.actions) for c in plan.commands)
-    console.print(
-        f"{scenario.name}: planned {len(plan.planned)} object(s), skipped {len(plan.skipped)}, "
-        f"{len(plan.commands)} commands, {total} actions, planned makespan "
-        f"{plan.makespan:.2f} s ({time.perf_counter() - started:.1f} s)",
-        highlight=False,
+    checked_json(plan, run.domain, run.source, rejected)  # the plan of the report
+
+
+def execute_run(
+    run: RunInput,
+    planned: KinematicPlan,
+    mode: str,
+    video: Path | None,
+    progress: Callable[[float, str], None] | None = None,
+    *,
+    failures: tuple[FailureRule, ...] = (),
+    seed: int = 0,
+    dispatch: str = "commands",
+) -> dict[str, Any]:
+    """Execute the plan of a run and return the run report (see the module docstring)."""
+    return _execute(
+        run.scenario,
+        planned,
+        mode,
+        video,
+        progress,
+        fps=None,
+        width=None,
+        height=None,
+        seed=seed,
+        failures=failures,
+        dispatch=dispatch,
     )
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("t = {task.fields[sim]:7.2f} s  {task.fields[last]}"),
-        console=console,
-        transient=False,
-    ) as bar:
-        task = bar.add_task("executing", total=total, sim=0.0, last="")
 
-        def progress(t: float, text: str) -> None:
-            verb = text.split(" ", 1)[0]
-            advance = 1 if verb in ("start", "skip") else 0
-            bar.update(task, advance=advance, sim=t, last=text[:60])
-            if verb in ("collision", "park", "skip", "fail", "local", "global"):
-                bar.console.print(f"{t:7.2f} s  {text}", highlight=False, markup=False)
 
-        report = _execute(
-            scenario,
-            planned,
-            mode,
-            video,
-            progress,
-            fps=None,
-            width=None,
-            height=None,
-            seed=seed,
-            failures=failures,
-            dispatch=dispatch,
-        )
-        bar.update(task, completed=total, description="done")
-    seconds = time.perf_counter() - started
+def write_report(report: dict[str, Any], path: Path) -> None:
+    """Write the run report to ``path`` as JSON.
 
-    table = Table(
-        title=f"{scenario.name}: {mode} run, executed makespan "
-        f"{report['executed_makespan']:.2f} s (planned {report['planned_makespan']:.2f} s)"
-    )
-    for col in ("object", "delivered", "at [s]", "error [mm]", "error [deg]", "failure"):
-        table.add_column(escape(col))
-    for name, r in report["objects"].items():
-        at = "-" if r["delivered_at"] is None else f"{r['delivered_at']:.2f}"
-        table.add_row(
-            name,
-            "yes" if r["delivered"] else "[red]no[/red]",
-            at,
-            f"{1000 * (r['position_error'] or 0.0):.1f}",
-            f"{math.degrees(r['orientation_error'] or 0.0):.1f}",
-            Text(r["failure"]),
-        )
-    for name in report["skipped"]:
-        table.add_row(name, "[red]no[/red]", "-", "-", "-", "skipped by the planner")
-    console.print(table)
-    console.print(
-        f"delivered {len(report['delivered'])}, undelivered {len(report['undelivered'])}, "
-        f"skipped {len(report['skipped'])}; {len(report['collisions'])} collision(s), "
-        f"{len(report['timeline']['parking'])} parking move(s), "
-        f"{len(report['replans'])} replan(s); "
-        f"{report['steps']} control steps in {seconds:.1f} s",
-        highlight=False,
-    )
-    collisions = report["collisions"]
-    for line in collisions[:LISTED]:
-        console.print(f"collision {line}", highlight=False, markup=False)
-    if len(collisions) > LISTED:
-        console.print(f"and {len(collisions) - LISTED} more collision(s)", highlight=False)
-    if video is not None:
-        console.print(f"video -> {video}", highlight=False)
-    if json_out is not None:
-        from mhandling.io import jsonout
+    Raises:
+        PlanningError: ``path`` cannot be written.
+        OutputError: A report that strict JSON cannot hold.
+    """
+    from mhandling.io import jsonout
 
-        text = jsonout.dumps(report, str(json_out))
-        try:
-            json_out.write_text(text)
-        except OSError as exc:
-            raise PlanningError(f"{json_out}: cannot write ({exc.strerror})") from None
-        console.print(f"report -> {json_out}", highlight=False)
-    ok = not report["undelivered"] and not report["skipped"] and not collisions
-    return 0 if ok else 1
+    text = jsonout.dumps(report, str(path))
+    try:
+        path.write_text(text)
+    except OSError as exc:
+        raise PlanningError(f"{path}: cannot write ({exc.strerror})") from None
+
+
+def run_succeeded(report: dict[str, Any]) -> bool:
+    """Whether every object of a run was delivered without a collision."""
+    return not report["undelivered"] and not report["skipped"] and not report["collisions"]
 
 
 def _check_writable(path: Path) -> None:

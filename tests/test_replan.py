@@ -13,12 +13,13 @@ import pytest
 import yaml
 from rich.console import Console
 
+from mhandling.cli.sim import run_command
 from mhandling.envs.handling import HandlingEnv
 from mhandling.errors import EnvConfigError
 from mhandling.io.inputs import load_input
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import Scenario, scenario_from_dict
-from mhandling.pipeline import plan_with_kinematics, run_command
+from mhandling.pipeline import plan_with_kinematics
 from mhandling.plans.plan import ActionType, Plan, Step
 from mhandling.sim.execution.executor import (
     POS_TOLERANCE,

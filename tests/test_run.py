@@ -1,4 +1,5 @@
-"""Runs of scenarios: videos (mhandling.sim.video) and reports (mhandling.pipeline)."""
+"""Runs of scenarios: videos (mhandling.sim.video), reports (mhandling.pipeline) and the
+``mhandling run`` command that prints them (mhandling.cli.sim)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ import pytest
 import yaml
 from rich.console import Console
 
-from mhandling import pipeline as run_module
+from mhandling.cli import sim as cli_sim
+from mhandling.cli.sim import run_command
 from mhandling.errors import MhandlingError
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import Scenario, load_scenario, scenario_from_dict
@@ -21,7 +23,6 @@ from mhandling.pipeline import (
     RUN_FORMAT,
     RunModeError,
     plan_with_kinematics,
-    run_command,
     run_scenario,
 )
 from mhandling.sim.execution import traffic
@@ -150,7 +151,7 @@ def test_run_command_exits_1_on_a_collision_and_lists_them(
     # every contact of object1 counts (not only those deeper than 5 mm): it is delivered, but
     # it touches its tables and M1's tray while it is handed over, two collisions in all
     monkeypatch.setattr(KinematicWorld, "penetration", -1e-3)
-    monkeypatch.setattr(run_module, "LISTED", 1)
+    monkeypatch.setattr(cli_sim, "LISTED", 1)
     path = tmp_path / "one.yaml"
     path.write_text(yaml.safe_dump(_one_object_data()))
     out = tmp_path / "report.json"

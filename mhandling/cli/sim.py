@@ -3,14 +3,23 @@
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from mhandling.cli.common import _check_choice, console, scenario_of, write
 from mhandling.errors import PlanningError
 from mhandling.options import ReachOrientation
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from mhandling.sim.execution.failures import FailureRule
+
+#: collisions listed by ``mhandling run`` (the report has them all)
+LISTED = 10
 
 
 def scene(
@@ -111,8 +120,6 @@ def run(
     from mhandling.sim.render import ensure_gl
 
     ensure_gl()
-    from mhandling.pipeline import run_command
-
     if frames is not None and video is None:
         raise PlanningError("--frames needs --video (the frames are taken from the video)")
     status = run_command(
@@ -125,6 +132,121 @@ def run(
         console.print(f"frames at {', '.join(f'{t:.0f}' for t in times)} s -> {frames}")
     if status:
         raise typer.Exit(status)
+
+
+def run_command(
+    input: str,
+    mode: str,
+    video: Path | None,
+    json_out: Path | None,
+    console: Console,
+    *,
+    failures: tuple[FailureRule, ...] = (),
+    seed: int = 0,
+    dispatch: str = "commands",
+) -> int:
+    """``mhandling run``: plan and execute INPUT (:mod:`mhandling.pipeline`), print progress
+    and a summary (with the first :data:`LISTED` collisions), write the JSON report and the
+    video. Returns 0 when every object is delivered without a collision, 1 otherwise.
+
+    Raises:
+        MhandlingError: Bad input (a failure rule that can never fire among it), an unknown or
+            unavailable mode, an unwritable file, a plan that its JSON cannot hold.
+    """
+    from rich.markup import escape
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+    from rich.table import Table
+    from rich.text import Text
+
+    from mhandling import pipeline
+
+    run = pipeline.load_run(
+        input, mode, failures=failures, dispatch=dispatch, outputs=(video, json_out)
+    )
+    scenario = run.scenario
+    started = time.perf_counter()
+    from mhandling.sim.render import ensure_gl
+
+    ensure_gl()
+    with console.status(f"{scenario.name}: planning with the kinematic check"):
+        planned = pipeline.plan_run(run)
+    pipeline.check_planned(run, planned)
+    plan = planned.plan
+    total = sum(len(c.actions) for c in plan.commands)
+    console.print(
+        f"{scenario.name}: planned {len(plan.planned)} object(s), skipped {len(plan.skipped)}, "
+        f"{len(plan.commands)} commands, {total} actions, planned makespan "
+        f"{plan.makespan:.2f} s ({time.perf_counter() - started:.1f} s)",
+        highlight=False,
+    )
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("t = {task.fields[sim]:7.2f} s  {task.fields[last]}"),
+        console=console,
+        transient=False,
+    ) as bar:
+        task = bar.add_task("executing", total=total, sim=0.0, last="")
+
+        def progress(t: float, text: str) -> None:
+            verb = text.split(" ", 1)[0]
+            advance = 1 if verb in ("start", "skip") else 0
+            bar.update(task, advance=advance, sim=t, last=text[:60])
+            if verb in ("collision", "park", "skip", "fail", "local", "global"):
+                bar.console.print(f"{t:7.2f} s  {text}", highlight=False, markup=False)
+
+        report = pipeline.execute_run(
+            run,
+            planned,
+            mode,
+            video,
+            progress,
+            failures=failures,
+            seed=seed,
+            dispatch=dispatch,
+        )
+        bar.update(task, completed=total, description="done")
+    seconds = time.perf_counter() - started
+
+    table = Table(
+        title=f"{scenario.name}: {mode} run, executed makespan "
+        f"{report['executed_makespan']:.2f} s (planned {report['planned_makespan']:.2f} s)"
+    )
+    for col in ("object", "delivered", "at [s]", "error [mm]", "error [deg]", "failure"):
+        table.add_column(escape(col))
+    for name, r in report["objects"].items():
+        at = "-" if r["delivered_at"] is None else f"{r['delivered_at']:.2f}"
+        table.add_row(
+            name,
+            "yes" if r["delivered"] else "[red]no[/red]",
+            at,
+            f"{1000 * (r['position_error'] or 0.0):.1f}",
+            f"{math.degrees(r['orientation_error'] or 0.0):.1f}",
+            Text(r["failure"]),
+        )
+    for name in report["skipped"]:
+        table.add_row(name, "[red]no[/red]", "-", "-", "-", "skipped by the planner")
+    console.print(table)
+    console.print(
+        f"delivered {len(report['delivered'])}, undelivered {len(report['undelivered'])}, "
+        f"skipped {len(report['skipped'])}; {len(report['collisions'])} collision(s), "
+        f"{len(report['timeline']['parking'])} parking move(s), "
+        f"{len(report['replans'])} replan(s); "
+        f"{report['steps']} control steps in {seconds:.1f} s",
+        highlight=False,
+    )
+    collisions = report["collisions"]
+    for line in collisions[:LISTED]:
+        console.print(f"collision {line}", highlight=False, markup=False)
+    if len(collisions) > LISTED:
+        console.print(f"and {len(collisions) - LISTED} more collision(s)", highlight=False)
+    if video is not None:
+        console.print(f"video -> {video}", highlight=False)
+    if json_out is not None:
+        pipeline.write_report(report, json_out)
+        console.print(f"report -> {json_out}", highlight=False)
+    return 0 if pipeline.run_succeeded(report) else 1
 
 
 def reach(
