@@ -2,7 +2,8 @@
 
 :func:`collect` gathers a :class:`Report`: Python and platform, mhandling's version, the
 scientific stack (:data:`STACK`) against the supported ranges and the lock file, the OpenGL
-variables and whether EGL renders. :func:`print_report` prints it as tables;
+variables and whether EGL renders. :meth:`Report.facts` and :attr:`Package.verdict` are what
+``mhandling doctor`` (:mod:`mhandling.cli.doctor`) prints as tables;
 :meth:`Report.to_json` gives format ``mhandling-doctor/1``. See
 docs/development.md#versions-supported-locked-upgrading.
 """
@@ -86,6 +87,11 @@ class Package:
     status: str
     message: str
 
+    @property
+    def verdict(self) -> str:
+        """The status, with the reason unless it is :data:`OK`."""
+        return self.status if self.status == OK else f"{self.status}: {self.message}"
+
     def to_json(self) -> dict[str, Any]:
         """The package as a JSON object."""
         return {
@@ -142,6 +148,26 @@ class Report:
         if self.egl is not None and not self.egl.works:
             found.append(f"EGL rendering fails ({self.egl.error})")
         return found
+
+    def facts(self) -> list[tuple[str, str]]:
+        """The environment as ``(fact, value)`` rows: Python (and its supported range),
+        platform, mhandling, where the ranges were read, the lock file, the OpenGL variables
+        and the EGL check."""
+        python = self.python
+        if self.python_supported:
+            ok = _within(self.python, SpecifierSet(self.python_supported))
+            python += f" (supported {self.python_supported}{'' if ok else ': WARNING outside'})"
+        egl = "not checked" if self.egl is None else self.egl.describe()
+        return [
+            ("Python", python),
+            ("platform", self.platform),
+            ("mhandling", f"{self.mhandling} ({self.mhandling_location})"),
+            ("supported ranges", self.requirements_source),
+            ("lock file", "no lock file found" if self.lock is None else str(self.lock)),
+            ("MUJOCO_GL", self.mujoco_gl or "unset"),
+            ("PYOPENGL_PLATFORM", self.pyopengl_platform or "unset"),
+            ("EGL rendering", egl),
+        ]
 
     @property
     def exit_status(self) -> int:
@@ -401,57 +427,3 @@ def collect(
         egl=check_egl(egl_timeout) if egl else None,
         notes=notes,
     )
-
-
-_STYLES = {OK: "green", WARNING: "bold red", NOTE: "cyan", MISSING: "bold red"}
-
-
-def print_report(report: Report, console: Any) -> None:
-    """Print the report on a :class:`rich.console.Console`: the environment, the packages,
-    then one line with the warnings (or that there are none)."""
-    from rich.table import Table
-    from rich.text import Text
-
-    python = report.python
-    if report.python_supported:
-        ok = _within(report.python, SpecifierSet(report.python_supported))
-        python += f" (supported {report.python_supported}{'' if ok else ': WARNING outside'})"
-    egl = "not checked" if report.egl is None else report.egl.describe()
-    about = Table(title="mhandling doctor", show_header=False)
-    about.add_column("fact", style="bold")
-    about.add_column("value")
-    for fact, value in (
-        ("Python", python),
-        ("platform", report.platform),
-        ("mhandling", f"{report.mhandling} ({report.mhandling_location})"),
-        ("supported ranges", report.requirements_source),
-        ("lock file", "no lock file found" if report.lock is None else str(report.lock)),
-        ("MUJOCO_GL", report.mujoco_gl or "unset"),
-        ("PYOPENGL_PLATFORM", report.pyopengl_platform or "unset"),
-        ("EGL rendering", egl),
-    ):
-        about.add_row(fact, Text(value))
-    console.print(about)
-    table = Table()
-    for column in ("package", "installed", "supported", "locked", "status"):
-        table.add_column(column)
-    for p in report.packages:
-        status = p.status if p.status == OK else f"{p.status}: {p.message}"
-        table.add_row(
-            p.name,
-            Text(p.version or "not installed"),
-            Text(p.supported or "(not declared)"),
-            Text(p.locked or "-"),
-            Text(status, style=_STYLES[p.status]),
-        )
-    console.print(table)
-    for note in report.notes:
-        console.print(f"note: {note}", highlight=False, markup=False, soft_wrap=True)
-    warnings = report.warnings
-    if warnings:
-        line = f"{len(warnings)} warning(s): " + "; ".join(warnings)
-        console.print(line, style="bold red", highlight=False, markup=False, soft_wrap=True)
-    elif report.egl is None:
-        console.print("no warnings (EGL not checked)", highlight=False)
-    else:
-        console.print("no warnings: every version within its range, EGL works", highlight=False)
