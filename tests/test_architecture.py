@@ -253,3 +253,17 @@ def test_one_step_to_action_rule_and_one_contact_rule() -> None:
     assert not _definitions("_step_of")
     for name in ("gripper_geoms", "handling_geoms", "ContactRule"):
         assert _definitions(name) == ["mhandling.sim.collision"], name
+
+
+def test_only_the_command_line_and_the_benchmarks_print_tables() -> None:
+    """Algorithm modules return data; rich (tables, progress bars) is imported only by
+    :mod:`mhandling.cli` and :mod:`mhandling.bench`."""
+    found = []
+    for name, tree in _trees():
+        if name.startswith(("mhandling.cli", "mhandling.bench")):
+            continue
+        for node in _imports(tree):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module]
+            if any((n or "").split(".")[0] == "rich" for n in names):
+                found.append(name)
+    assert not found, found
