@@ -4,11 +4,13 @@ exit status 2, never a traceback."""
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import os
 import sqlite3
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -422,7 +424,7 @@ BIG = "1" + "0" * 400  # beyond the range of a float
 DIGITS = "9" * 5000  # beyond Python's 4,300 digits of int()
 
 
-def cli(args: list[str], timeout: float = 20.0) -> tuple[int, str, str, float]:
+def cli(args: list[str], timeout: float = 120.0) -> tuple[int, str, str, float]:
     """``mhandling ARGS`` in a subprocess: exit status, stdout, stderr and seconds taken."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     code = "from mhandling.cli.app import main; main()"
@@ -450,13 +452,31 @@ def one_line(code: int, out: str, err: str, path: Path | str, entry: str, fragme
     return lines[0]
 
 
+#: how many times the command line's own start-up (``mhandling plan`` of a tiny scenario,
+#: measured in the same run) refusing or reading a large input may take: the defects these
+#: tests guard against took 8 to 25 times as long (16 s to 50 s against about 2 s)
+SLOWER = 6.0
+
+
+@functools.cache
+def startup_seconds() -> float:
+    """Seconds of ``mhandling plan`` on a tiny scenario in a subprocess, measured now (the
+    baseline of :func:`in_time`; the machine's load slows both alike)."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = write(Path(folder), "tiny.yaml", base_yaml())
+        code, _, err, seconds = cli(["plan", str(path)])
+    assert code == 0, err
+    return seconds
+
+
 def in_time(
-    args: list[str], path: Path | str, entry: str, fragment: str, timeout: float = 20.0
+    args: list[str], path: Path | str, entry: str, fragment: str, timeout: float = 120.0
 ) -> float:
-    """``one_line`` of ``mhandling ARGS`` run in a subprocess; the seconds it took."""
+    """``one_line`` of ``mhandling ARGS`` run in a subprocess; the seconds it took, as a
+    multiple of :func:`startup_seconds`."""
     code, out, err, seconds = cli(args, timeout)
     one_line(code, out, err, path, entry, fragment)
-    return seconds
+    return seconds / startup_seconds()
 
 
 @pytest.fixture
@@ -613,13 +633,13 @@ def test_names_are_bounded_printable_text(
     # 40,000 characters took `graph` 16 s (its summary line went through a quadratic
     # highlighter): refused at once, and the longest allowed name is fast
     path = write_yaml(tmp_path, mutate(lambda d: d.update(name="x" * 40_000)))
-    seconds = in_time(
+    slower = in_time(
         ["graph", str(path), "--json", str(tmp_path / "g.json")], path, "name", "limit of 200"
     )
-    assert seconds < 10
+    assert slower < SLOWER
     path = write_yaml(tmp_path, mutate(lambda d: d.update(name="[/x]" + "x" * 196)))
     code, out, err, seconds = cli(["graph", str(path), "--json", str(tmp_path / "g.json")])
-    assert code == 0 and seconds < 10, err
+    assert code == 0 and seconds < SLOWER * startup_seconds(), err
     code, out, err = run(["plan", str(path)], capsys, monkeypatch)  # a name is not markup
     assert code == 0 and "[/x]xxx" in out, err
 
@@ -736,8 +756,8 @@ def test_yaml_aliases_are_limited(tmp_path: Path) -> None:
     )
     bomb = "a0: &a [x, x, x, x, x, x, x, x, x]\n" + levels
     path = write(tmp_path, "s.yaml", bomb + base_yaml().replace("name: tiny", "name: *i"))
-    seconds = in_time(["plan", str(path)], path, "x5[", "values in the document", timeout=30)
-    assert seconds < 10
+    slower = in_time(["plan", str(path)], path, "x5[", "values in the document")
+    assert slower < SLOWER
     many = "".join(f"k{i}: *a\n" for i in range(101))
     path = write(tmp_path, "s.yaml", "a0: &a [1]\n" + many + base_yaml())
     in_time(["plan", str(path)], path, "line 1 column 5", "more than 100 uses of aliases")
@@ -750,8 +770,8 @@ def test_file_size_is_limited_and_large_files_are_fast(tmp_path: Path) -> None:
     # a 10 MB scenario took 50 s in the pure-Python loader: the limit is 2 MiB, checked before
     # reading, and a file just below it is read in a few seconds
     big = write(tmp_path, "big.yaml", base_yaml() + "#" * (10 * 2**20) + "\n")
-    seconds = in_time(["plan", str(big)], big, "file of", "larger than the limit of 2 MiB")
-    assert seconds < 5
+    slower = in_time(["plan", str(big)], big, "file of", "larger than the limit of 2 MiB")
+    assert slower < SLOWER
     data = mutate(lambda d: d["end_effectors"][0].update(capacity=100_000))
     one = json.dumps(data.pop("objects")[0])  # flow style, which YAML reads too
     text = yaml.safe_dump(data, sort_keys=False) + "objects:\n"
@@ -760,10 +780,10 @@ def test_file_size_is_limited_and_large_files_are_fast(tmp_path: Path) -> None:
     text += f"- {one.replace('c1', 'last').replace('cube', 'ball')}\n"
     path = write(tmp_path, "large.yaml", text)
     assert 1.5 * 2**20 < path.stat().st_size < 2 * 2**20
-    seconds = in_time(
+    slower = in_time(
         ["plan", str(path)], path, f"objects[{n - 1}] (last).type", "unknown object type 'ball'"
     )
-    assert seconds < 10
+    assert slower < SLOWER
 
 
 # ----------------------------------------------------------------- graph and plan agree
