@@ -11,7 +11,8 @@ See docs/execution.md and docs/formats.md#run-report-mhandling-run1.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+import warnings
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -54,6 +55,17 @@ class KinematicPlan:
     domain: Domain
     checker: KinematicChecker
     removed: dict[str, list[Arc]]
+
+    def __iter__(self) -> Iterator[Any]:
+        """``plan, scene, removed = plan_with_kinematics(...)``, the tuple of release 0.1
+        (deprecated: use the attributes; removed in 0.3)."""
+        warnings.warn(
+            "unpacking the result of plan_with_kinematics is deprecated; "
+            "use its attributes .plan, .scene and .removed",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return iter((self.plan, self.scene, self.removed))
 
 
 def plan_with_kinematics(

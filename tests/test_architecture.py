@@ -267,3 +267,13 @@ def test_only_the_command_line_and_the_benchmarks_print_tables() -> None:
             if any((n or "").split(".")[0] == "rich" for n in names):
                 found.append(name)
     assert not found, found
+
+
+def test_a_kinematic_plan_still_unpacks_as_in_release_0_1() -> None:
+    """``plan, scene, removed = plan_with_kinematics(...)`` keeps working, with a warning."""
+    from mhandling.pipeline import KinematicPlan
+
+    kp = KinematicPlan(plan="p", scene="s", domain="d", checker="c", removed={})  # type: ignore[arg-type]
+    with pytest.warns(DeprecationWarning, match=r"\.plan, \.scene and \.removed"):
+        plan, scene, removed = kp
+    assert (plan, scene, removed) == ("p", "s", {})
