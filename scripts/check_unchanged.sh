@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Show that a change leaves the behaviour as it was: for two commits, write the plans and the
-# kinematic run reports of the six bundled scenarios (scripts/outputs.sh) and the plans of
-# generated factories (scripts/plan_outputs.py), each from a checkout of that commit, and
-# compare them (scripts/compare_outputs.py: plans byte-identical, run reports equal).
+# kinematic run reports of the six bundled scenarios (scripts/outputs.sh), the plans of
+# generated factories (scripts/plan_outputs.py) and seeded episodes of every environment
+# (scripts/env_outputs.py), each from a checkout of that commit, and compare them
+# (scripts/compare_outputs.py: plans byte-identical, run reports and episodes equal).
 #
 #   bash scripts/check_unchanged.sh BEFORE [AFTER] [kinematic|physics]
 #
@@ -36,14 +37,16 @@ for side in before after; do
     export PYTHONPATH="$WORK/$side"
     bash "$ROOT/scripts/outputs.sh" "$WORK/out-$side" "$MODE" >/dev/null
     python "$ROOT/scripts/plan_outputs.py" "$WORK/plans-$side" >/dev/null
+    python "$ROOT/scripts/env_outputs.py" "$WORK/envs-$side" >/dev/null
   )
 done
 status=0
 python "$ROOT/scripts/compare_outputs.py" "$WORK/out-before" "$WORK/out-after" || status=1
 python "$ROOT/scripts/compare_outputs.py" "$WORK/plans-before" "$WORK/plans-after" | tail -n 1 || status=1
+python "$ROOT/scripts/compare_outputs.py" "$WORK/envs-before" "$WORK/envs-after" || status=1
 n=$(ls "$WORK/plans-before" | wc -l)
 if [ "$status" = 0 ]; then
-  echo "unchanged: 6 scenarios (plans and $MODE runs) and $n generated plans"
+  echo "unchanged: 6 scenarios (plans and $MODE runs), $n generated plans, the environments' episodes"
 else
   echo "CHANGED (see above)"
 fi

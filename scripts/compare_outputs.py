@@ -1,5 +1,6 @@
-"""Compare two folders written by ``scripts/outputs.sh``: plans must be byte-identical, run
-reports equal as JSON (same executed makespan, delivery, timeline and everything else).
+"""Compare two folders written by ``scripts/outputs.sh`` (or ``plan_outputs.py``,
+``env_outputs.py``): plans must be byte-identical, run reports and episodes equal as JSON
+(same executed makespan, delivery, timeline and everything else).
 
 Usage: ``python scripts/compare_outputs.py BEFORE_DIR AFTER_DIR [TOLERANCE]``; exit 0 when every
 file of BEFORE has an equal counterpart in AFTER, 1 otherwise (each difference named). With a
@@ -17,6 +18,8 @@ from typing import Any
 
 
 def _summary(report: dict[str, Any]) -> str:
+    if "executed_makespan" not in report:  # not a run report: episodes of the environments
+        return f"{len(report)} entries"
     return (
         f"executed {report.get('executed_makespan')} s, "
         f"delivered {len(report.get('delivered') or [])}, "
@@ -37,7 +40,7 @@ def _equal(a: Any, b: Any, tolerance: float, key: str = "") -> bool:
         return all(_equal(x, y, tolerance) for x, y in zip(a, b, strict=True))
     both_numbers = isinstance(a, int | float) and isinstance(b, int | float)
     if both_numbers and not isinstance(a, bool) and not isinstance(b, bool):
-        return bool(abs(a - b) <= tolerance)
+        return bool(a == b or abs(a - b) <= tolerance)  # a == b: infinities too
     return bool(a == b)
 
 
