@@ -192,12 +192,12 @@ def run_scenario(
     checked_json(
         planned.plan, domain, scenario.source, {o: [a.key for a in r] for o, r in removed.items()}
     )
-    return _execute(
+    return execute_plan(
         scenario,
         planned,
         mode,
-        video,
-        progress,
+        video=video,
+        progress=progress,
         fps=fps,
         width=width,
         height=height,
@@ -207,23 +207,24 @@ def run_scenario(
     )
 
 
-def _execute(
+def execute_plan(
     scenario: Scenario,
     planned: KinematicPlan,
-    mode: str,
-    video: str | Path | None,
-    progress: Callable[[float, str], None] | None,
+    mode: str = "kinematic",
     *,
-    fps: float | None,
-    width: int | None,
-    height: int | None,
-    seed: int,
+    video: str | Path | None = None,
+    progress: Callable[[float, str], None] | None = None,
+    fps: float | None = None,
+    width: int | None = None,
+    height: int | None = None,
+    seed: int = 0,
     failures: tuple[FailureRule, ...] = (),
     dispatch: str = "commands",
 ) -> dict[str, Any]:
-    """The second half of :func:`run_scenario`, from the output of ``plan_with_kinematics``:
-    execute the plan, turn the report into the run JSON. The executor is given the domain and
-    the checker of planning, and converts steps through the checker's cache."""
+    """The second half of :func:`run_scenario`, from the output of
+    :func:`plan_with_kinematics`: execute the plan and return the run report (the arguments
+    as there). The executor is given the domain and the checker of planning, and converts
+    steps through the checker's cache."""
     from mhandling.sim import video as video_mod
     from mhandling.sim.execution.executor import Executor
     from mhandling.sim.worlds.physics import PhysicsWorld
@@ -400,11 +401,6 @@ def load_run(
     return RunInput(loaded.scenario, loaded.domain, loaded.source)
 
 
-def plan_run(run: RunInput) -> KinematicPlan:
-    """Plan ``run``'s scenario with the kinematic check (:func:`plan_with_kinematics`)."""
-    return plan_with_kinematics(run.scenario, domain=run.domain)
-
-
 def check_planned(run: RunInput, planned: KinematicPlan) -> None:
     """Check the plan of a run before it is executed.
 
@@ -417,37 +413,7 @@ def check_planned(run: RunInput, planned: KinematicPlan) -> None:
     plan, checker = planned.plan, planned.checker
     if plan.skipped:
         raise UndeliverableError(run.scenario.source, plan, checker.rejections)
-    rejected: dict[str, list[Any]] = {}
-    for r in checker.rejections:
-        rejected.setdefault(r.obj, []).append(r.arc)
-    checked_json(plan, run.domain, run.source, rejected)  # the plan of the report
-
-
-def execute_run(
-    run: RunInput,
-    planned: KinematicPlan,
-    mode: str,
-    video: Path | None,
-    progress: Callable[[float, str], None] | None = None,
-    *,
-    failures: tuple[FailureRule, ...] = (),
-    seed: int = 0,
-    dispatch: str = "commands",
-) -> dict[str, Any]:
-    """Execute the plan of a run and return the run report (see the module docstring)."""
-    return _execute(
-        run.scenario,
-        planned,
-        mode,
-        video,
-        progress,
-        fps=None,
-        width=None,
-        height=None,
-        seed=seed,
-        failures=failures,
-        dispatch=dispatch,
-    )
+    checked_json(plan, run.domain, run.source, checker.rejected_arcs())  # the plan of the report
 
 
 def write_report(report: dict[str, Any], path: Path) -> None:

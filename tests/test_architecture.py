@@ -277,3 +277,10 @@ def test_a_kinematic_plan_still_unpacks_as_in_release_0_1() -> None:
     with pytest.warns(DeprecationWarning, match=r"\.plan, \.scene and \.removed"):
         plan, scene, removed = kp
     assert (plan, scene, removed) == ("p", "s", {})
+
+
+def test_the_queue_planners_are_the_searches_the_planner_has() -> None:
+    """:data:`~mhandling.options.QUEUE_PLANNERS` names exactly the searches of the planner."""
+    from mhandling.planning.search import SEARCHES
+
+    assert set(SEARCHES) == set(options.QUEUE_PLANNERS)

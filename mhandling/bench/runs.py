@@ -17,7 +17,7 @@ from rich.console import Console
 from rich.table import Table
 
 from mhandling.options import RUN_MODES, Dispatch
-from mhandling.pipeline import _execute, check_mode, plan_with_kinematics
+from mhandling.pipeline import check_mode, execute_plan, plan_with_kinematics
 
 if TYPE_CHECKING:
     from mhandling.io.scenario import Scenario
@@ -52,9 +52,7 @@ def bench_runs(
         for mode in modes:
             check_mode(mode)
             started = time.perf_counter()
-            report = _execute(
-                scenario, planned, mode, None, None, fps=None, width=None, height=None, seed=seed
-            )
+            report = execute_plan(scenario, planned, mode, seed=seed)
             wall = time.perf_counter() - started
             simulated = report["steps"] * report["dt"]
             rows.append(
@@ -117,10 +115,7 @@ def bench_dispatch(
         planned = plan_with_kinematics(scenario)
         row: dict[str, Any] = {"scenario": name, "planned": planned.plan.makespan}
         for dispatch in Dispatch:
-            report = _execute(
-                scenario, planned, mode, None, None, fps=None, width=None, height=None,
-                seed=seed, dispatch=dispatch,
-            )  # fmt: skip
+            report = execute_plan(scenario, planned, mode, seed=seed, dispatch=dispatch)
             row[dispatch] = {
                 "executed": report["executed_makespan"],
                 "delivered": len(report["delivered"]),

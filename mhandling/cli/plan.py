@@ -162,9 +162,7 @@ def plan(
             backend=backend,
         )
     seconds = time.perf_counter() - t0
-    rejected: dict[str, list] = {}
-    for rejection in checker.rejections if checker is not None else ():
-        rejected.setdefault(rejection.obj, []).append(rejection.arc)
+    rejected = checker.rejected_arcs() if checker is not None else {}
     text = checked_json(result, domain, loaded.source, rejected)  # refused before any output
     if checker is not None:
         for rejection in checker.rejections:

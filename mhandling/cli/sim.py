@@ -169,7 +169,7 @@ def run_command(
 
     ensure_gl()
     with console.status(f"{scenario.name}: planning with the kinematic check"):
-        planned = pipeline.plan_run(run)
+        planned = pipeline.plan_with_kinematics(run.scenario, domain=run.domain)
     pipeline.check_planned(run, planned)
     plan = planned.plan
     total = sum(len(c.actions) for c in plan.commands)
@@ -196,12 +196,12 @@ def run_command(
             if verb in ("collision", "park", "skip", "fail", "local", "global"):
                 bar.console.print(f"{t:7.2f} s  {text}", highlight=False, markup=False)
 
-        report = pipeline.execute_run(
-            run,
+        report = pipeline.execute_plan(
+            scenario,
             planned,
             mode,
-            video,
-            progress,
+            video=video,
+            progress=progress,
             failures=failures,
             seed=seed,
             dispatch=dispatch,

@@ -35,8 +35,7 @@ class Rejection:
 @dataclass
 class KinematicChecker:
     """GetFailedConversion for :func:`mhandling.planning.planner.plan_domain`: converts the steps
-    of a
-    candidate path in order and returns the first failing arc ``(source, target)``, else
+    of a candidate path in order and returns the first failing arc ``(source, target)``, else
     None. Records what it did.
 
     Attributes:
@@ -71,6 +70,13 @@ class KinematicChecker:
             return None
         finally:
             self.seconds[obj.name] = self.seconds.get(obj.name, 0.0) + time.perf_counter() - t0
+
+    def rejected_arcs(self) -> dict[str, list[tuple[State, State]]]:
+        """Per object, the arcs rejected so far, in order (what a plan's JSON lists)."""
+        out: dict[str, list[tuple[State, State]]] = {}
+        for r in self.rejections:
+            out.setdefault(r.obj, []).append(r.arc)
+        return out
 
     def convert(self, obj: str, step: Step) -> StepConversion:
         """:func:`convert_step`, through the cache."""
