@@ -119,9 +119,11 @@ class KinematicBackend:
 
         self.tables = tables
         self.dt = dt
+        #: the scenario's domain, compiled once (the executor of every episode gets it)
+        self.domain = domain_of(scenario)
         try:
             self.rules = tuple(parse_rule(text) for text in failures)
-            check_rules(self.rules, domain_of(scenario))
+            check_rules(self.rules, self.domain)
         except FailureSpecError as exc:
             raise EnvConfigError(f"failures: {exc}") from exc
         self.scene = build_scene(scenario)
@@ -136,7 +138,13 @@ class KinematicBackend:
 
         self._bound = bound
         self.executor = Executor(
-            self.scene, dt=self.dt, seed=seed, replan=False, failures=self.rules, world=self.world()
+            self.scene,
+            dt=self.dt,
+            seed=seed,
+            replan=False,
+            failures=self.rules,
+            world=self.world(),
+            domain=self.domain,
         )
 
     def world(self) -> Any:
