@@ -56,7 +56,7 @@ TimingOpt = Annotated[
 ]
 
 
-def _check_choice(
+def check_choice(
     value: str, kind: type[Option], option: str, among: tuple[Option, ...] | None = None
 ) -> None:
     """Raise :class:`PlanningError` naming ``option`` unless ``value`` is one of ``kind``."""

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from mhandling.cli.common import _check_choice, console, err, exit_if_failed, write
+from mhandling.cli.common import check_choice, console, err, exit_if_failed, write
 from mhandling.errors import PlanningError
 from mhandling.options import ROLLOUT_POLICIES, PolicyName
 
@@ -30,7 +30,7 @@ def rollout(
 
     from mhandling.policies.rollout import unfinished, write_rollouts
 
-    _check_choice(policy, PolicyName, "--policy", ROLLOUT_POLICIES)
+    check_choice(policy, PolicyName, "--policy", ROLLOUT_POLICIES)
     with Progress(console=err, transient=True) as bar:
         task = bar.add_task(f"{env} ({policy})", total=episodes)
         try:

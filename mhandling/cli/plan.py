@@ -13,7 +13,7 @@ from mhandling.cli.common import (
     InputArg,
     PlannerOpt,
     TimingOpt,
-    _check_choice,
+    check_choice,
     console,
     scenario_of,
     write,
@@ -129,10 +129,10 @@ def plan(
     from mhandling.plans.commands import describe
     from mhandling.plans.validate import checked_json
 
-    _check_choice(planner, Planner, "--planner")
-    _check_choice(order, Order, "--order")
-    _check_choice(timing, Timing, "--timing")
-    _check_choice(backend, Backend, "--backend")
+    check_choice(planner, Planner, "--planner")
+    check_choice(order, Order, "--order")
+    check_choice(timing, Timing, "--timing")
+    check_choice(backend, Backend, "--backend")
     check_limits(1.0 if time_limit is None else time_limit, 1 if workers is None else workers)
     if planner == "cpsat" and kinematics:
         raise PlanningError("--kinematics: the cpsat planner cannot use the kinematic check")
@@ -260,8 +260,8 @@ def gantt(
         dom = load_input(domain).domain
         result = load_plan_json(input)
     else:
-        _check_choice(planner, Planner, "--planner", QUEUE_PLANNERS)
-        _check_choice(timing, Timing, "--timing")
+        check_choice(planner, Planner, "--planner", QUEUE_PLANNERS)
+        check_choice(timing, Timing, "--timing")
         dom = load_input(input).domain
         result = solve(dom, planner, timing=timing, annotate=False)
     write(output, lambda p: gantt_chart(result, dom, p))

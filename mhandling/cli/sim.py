@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from mhandling.cli.common import _check_choice, console, scenario_of, write
+from mhandling.cli.common import check_choice, console, scenario_of, write
 from mhandling.errors import PlanningError
 from mhandling.options import ReachOrientation
 
@@ -270,7 +270,7 @@ def reach(
     """Sample an arm's reachable region and print the cuboid a scenario file uses."""
     from mhandling.sim.kinematics.reach import format_reach_yaml, reach_cuboid
 
-    _check_choice(orientation, ReachOrientation, "--orientation")
+    check_choice(orientation, ReachOrientation, "--orientation")
     model, pose = _arm_of(arm)
     if not math.isnan(base[0]):
         pose = base
