@@ -3,11 +3,12 @@ made in :mod:`mhandling.bench`)."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from mhandling.cli.common import console, err, scenario_of
+from mhandling.cli.common import check_choice, console, err, scenario_of, write
 
 bench_app = typer.Typer(no_args_is_help=True, help="Benchmarks that print their figures.")
 
@@ -119,3 +120,63 @@ def bench_quality_cmd(
         cpsat_time=cpsat_time,
         console=console,
     )
+
+
+@bench_app.command("honesty")
+def bench_honesty_cmd(
+    scenario: Annotated[
+        list[str] | None, typer.Argument(help="Scenarios (default: the bundled ones).")
+    ] = None,
+    mode: Annotated[
+        list[str] | None,
+        typer.Option("--mode", help="kinematic or physics (repeatable; default both)."),
+    ] = None,
+    seeds: Annotated[int, typer.Option(min=1, help="Motion seeds 0 .. SEEDS-1 per mode.")] = 10,
+    perturb: Annotated[
+        int, typer.Option(min=0, help="Perturbed variants per scenario (kinematic, seed 0).")
+    ] = 3,
+    jobs: Annotated[
+        int | None, typer.Option(min=1, help="Processes (default: one per core).")
+    ] = None,
+    json_out: Annotated[
+        Path | None, typer.Option("--json", help="Write the rows and targets as JSON.")
+    ] = None,
+    quick: Annotated[
+        bool, typer.Option(help="Seed 0, kinematic mode, one perturbation (a smoke run).")
+    ] = False,
+) -> None:
+    """Whether plans predict their runs: planned and executed makespans over motion seeds in
+    both modes and over perturbed speeds, judged against the targets of issue 15."""
+    import dataclasses
+    import json
+
+    from rich.progress import MofNCompleteColumn, Progress, TimeRemainingColumn
+
+    from mhandling.bench.honesty import bench_honesty
+    from mhandling.io.resources import bundled_scenarios
+    from mhandling.options import RUN_MODES, Mode
+
+    modes = tuple(mode or ((Mode.KINEMATIC,) if quick else RUN_MODES))
+    for m in modes:
+        check_choice(m, Mode, "--mode", RUN_MODES)
+    names = scenario or list(bundled_scenarios())
+    loaded = {n: scenario_of(n) for n in names}
+    columns = (*Progress.get_default_columns()[:2], MofNCompleteColumn(), TimeRemainingColumn())
+    with Progress(*columns, console=err, transient=True) as bar:
+        task = bar.add_task("runs", total=None)
+
+        def show(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        rows, judged = bench_honesty(
+            loaded,
+            modes=modes,
+            seeds=range(1 if quick else seeds),
+            perturbations=min(perturb, 1) if quick else perturb,
+            jobs=jobs,
+            console=console,
+            progress=show,
+        )
+    if json_out is not None:
+        body = {"rows": rows, "targets": [dataclasses.asdict(t) for t in judged]}
+        write(json_out, lambda p: p.write_text(json.dumps(body, indent=1) + "\n"))
