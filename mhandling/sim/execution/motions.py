@@ -5,7 +5,8 @@ An arm plans with :func:`~mhandling.sim.motion.arm.plan_arm` (an object it holds
 with it; the object it goes to take is no obstacle to its gripper, one to its links), a mobile
 robot with :func:`~mhandling.sim.motion.base.plan_base` (giving way and crossings:
 :mod:`~mhandling.sim.execution.traffic`), anything else goes straight; the path is timed with
-:func:`~mhandling.sim.motion.paths.time_parameterize`.
+:func:`~mhandling.sim.motion.timing.time_optimal` (checked like the path; the trapezoids of
+:func:`~mhandling.sim.motion.paths.time_parameterize` when it leaves it).
 
 Times in seconds, lengths in metres, angles in radians.
 """
@@ -13,6 +14,7 @@ Times in seconds, lengths in metres, angles in radians.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -22,9 +24,11 @@ from mhandling.plans.plan import Action, Step
 from mhandling.sim.execution.tasks import Task
 from mhandling.sim.execution.traffic import base_joints
 from mhandling.sim.motion.arm import plan_arm
-from mhandling.sim.motion.base import plan_base
+from mhandling.sim.motion.base import BaseValidity, plan_base
 from mhandling.sim.motion.errors import MotionError
-from mhandling.sim.motion.paths import JointPath, time_parameterize
+from mhandling.sim.motion.paths import JointPath
+from mhandling.sim.motion.timing import time_optimal
+from mhandling.sim.motion.validity import ArmValidity
 
 if TYPE_CHECKING:
     from mhandling.sim.execution.executor import Executor
@@ -98,7 +102,10 @@ class Motions:
         path_q = np.vstack(
             [self.ex.world.joint_positions(qadr), *[np.asarray(r.q) for r in planned]]
         )
-        traj = time_parameterize(JointPath(joints, path_q))
+        validity = ArmValidity(
+            self.ex.scene, self.ex.world.data, ee, take_object=task.action.object
+        )
+        traj = time_optimal(JointPath(joints, path_q), valid=validity.segment_valid)
         task.traj, task.qadr, task.delay = traj, qadr, task.duration
         task.duration += traj.duration
 
@@ -122,18 +129,26 @@ class Motions:
         holds = self.ex.world.holder_of(a.object) == a.ee
         if info.active and not holds:  # physics: the fingers pass through
             self.ex.world.approach(a.object, a.ee)
+        valid: Callable[[np.ndarray, np.ndarray], bool] | None = None  # of the timed motion
         if info.active:
+            validity = ArmValidity(
+                self.ex.scene,
+                self.ex.world.data,
+                a.ee,
+                held_object=a.object if holds else None,
+                take_object=None if holds else a.object,
+            )
             path = plan_arm(
                 self.ex.scene,
                 self.ex.world.data,
                 a.ee,
                 q1,
                 q_start=q0,
-                held_object=a.object if holds else None,
-                take_object=None if holds else a.object,
+                validity=validity,
                 seed=self.ex.seed,
             )
             path = JointPath(joints, path.waypoints)
+            valid = validity.segment_valid
         elif set(joints) == set(base_joints(a.ee)) and float(np.max(np.abs(q1 - q0))) < NUDGE:
             path = JointPath(joints, np.vstack([q0, q1]))  # a nudge into place, no planning
         elif set(joints) == set(base_joints(a.ee)):
@@ -152,10 +167,18 @@ class Motions:
                     t = max(t, self.ex.traffic.give_way(other, a, q1, view, exclude, t))
                 path = plan_base(self.ex.scene, view, a.ee, q1, seed=self.ex.seed, exclude=exclude)
             order = [path.joints.index(j) for j in joints]
+            back = [joints.index(j) for j in path.joints]
             path = JointPath(joints, path.waypoints[:, order])
+            floor = BaseValidity(self.ex.scene, view, a.ee, exclude=exclude)
+
+            def on_floor(q_a: np.ndarray, q_b: np.ndarray) -> bool:
+                return floor.segment_ok(q_a[back], q_b[back])
+
+            valid = on_floor
+
         else:
             path = JointPath(joints, np.vstack([q0, q1]))
-        traj = time_parameterize(path)
+        traj = time_optimal(path, valid=valid)
         if set(joints) == set(base_joints(a.ee)):
             self.ex.traffic.check_crossing(a.ee, traj, qadr)
         return Task(a, k, t, traj.duration, traj, qadr)

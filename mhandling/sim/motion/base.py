@@ -104,6 +104,66 @@ def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
+class BaseValidity:
+    """Collision check of a mobile robot's footprint on the occupancy grid of everything else:
+    :meth:`pose_ok` for one pose, :meth:`segment_ok` for a straight motion (tested every half
+    cell of travel), as :func:`plan_base` plans with. The arguments are those of
+    :func:`plan_base`."""
+
+    def __init__(
+        self,
+        scene: Scene,
+        data: mujoco.MjData,
+        ee: str,
+        *,
+        resolution: float = 0.05,
+        exclude: Sequence[str] = (),
+        inflate: float = 0.0,
+        z_band: tuple[float, float] | None = None,
+        grid: OccupancyGrid | None = None,
+    ) -> None:
+        if grid is None:
+            spacing = resolution / math.sqrt(2)
+            height = base_footprint(scene, data, ee, spacing=spacing).height
+            grid = OccupancyGrid.from_scene(
+                scene,
+                data,
+                resolution=resolution,
+                exclude=(ee, *exclude),
+                inflate=inflate,
+                z_band=z_band if z_band is not None else (0.0, height + BASE_HEADROOM),
+            )
+        self.grid = grid
+        self.footprint = base_footprint(scene, data, ee, spacing=grid.resolution / math.sqrt(2))
+        #: poses tested so far (one element, shared with the planner's count)
+        self.calls = [0]
+        self.step_xy = 0.5 * grid.resolution
+        self.step_yaw = self.step_xy / max(self.footprint.radius, 1e-3)
+
+    def pose_ok(self, x: float, y: float, yaw: float) -> bool:
+        """Whether the footprint at ``(x [m], y [m], yaw [rad])`` is on free cells only."""
+        self.calls[0] += 1
+        return self.grid.free(self.footprint.at(x, y, yaw))
+
+    def segment_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Whether the straight motion from pose ``a`` to ``b`` (heading the short way) is
+        free, tested every half cell of travel."""
+        dyaw = _wrap(float(b[2] - a[2]))
+        n = max(
+            1,
+            math.ceil(
+                max(float(np.hypot(*(b[:2] - a[:2]))) / self.step_xy, abs(dyaw) / self.step_yaw)
+            ),
+        )
+        for k in bisection_order(n):
+            s = k / n
+            if not self.pose_ok(
+                a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), a[2] + s * dyaw
+            ):
+                return False
+        return True
+
+
 def plan_base(
     scene: Scene,
     data: mujoco.MjData,
@@ -159,27 +219,27 @@ def plan_base(
     if any(i < 0 for i in ids):
         raise MotionError(ee, f"not a mobile robot (no joints {', '.join(joints)})")
     adr = [int(model.jnt_qposadr[i]) for i in ids]
-    if grid is None:
-        spacing = resolution / math.sqrt(2)
-        height = base_footprint(scene, data, ee, spacing=spacing).height
-        grid = OccupancyGrid.from_scene(
-            scene,
-            data,
-            resolution=resolution,
-            exclude=(ee, *exclude),
-            inflate=inflate,
-            z_band=z_band if z_band is not None else (0.0, height + BASE_HEADROOM),
-        )
-    footprint = base_footprint(scene, data, ee, spacing=grid.resolution / math.sqrt(2))
+    check = BaseValidity(
+        scene,
+        data,
+        ee,
+        resolution=resolution,
+        exclude=exclude,
+        inflate=inflate,
+        z_band=z_band,
+        grid=grid,
+    )
+    grid, footprint, pose_ok, segment_ok = (
+        check.grid,
+        check.footprint,
+        check.pose_ok,
+        check.segment_ok,
+    )
     start = np.array([data.qpos[a] for a in adr], dtype=float)
     goal = np.array(goal_xyyaw, dtype=float)
     if goal.shape != (3,):
         raise MotionError(ee, f"the goal must be (x, y, yaw), not shape {goal.shape}")
-    calls = [0]
-
-    def pose_ok(x: float, y: float, yaw: float) -> bool:
-        calls[0] += 1
-        return grid.free(footprint.at(x, y, yaw))
+    calls = check.calls
 
     for what, q in (("start", start), ("goal", goal)):
         if not pose_ok(*q):
@@ -189,20 +249,6 @@ def plan_base(
                 "overlaps obstacles",
                 grid.obstacles(footprint.at(*q)),
             )
-
-    step_xy = 0.5 * grid.resolution
-    step_yaw = step_xy / max(footprint.radius, 1e-3)
-
-    def segment_ok(a: np.ndarray, b: np.ndarray) -> bool:
-        dyaw = _wrap(float(b[2] - a[2]))
-        n = max(
-            1, math.ceil(max(float(np.hypot(*(b[:2] - a[:2]))) / step_xy, abs(dyaw) / step_yaw))
-        )
-        for k in bisection_order(n):
-            s = k / n
-            if not pose_ok(a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), a[2] + s * dyaw):
-                return False
-        return True
 
     def finish(points: Sequence[np.ndarray], how: str) -> JointPath:
         w = np.array(points, dtype=float)
@@ -222,7 +268,7 @@ def plan_base(
     bounds.setLow(1, y_min)
     bounds.setHigh(1, y_max)
     space.setBounds(bounds)
-    fraction = step_xy / space.getMaximumExtent()
+    fraction = check.step_xy / space.getMaximumExtent()
 
     def valid(state: ob.State) -> bool:
         return pose_ok(state.getX(), state.getY(), state.getYaw())
