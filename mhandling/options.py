@@ -102,6 +102,13 @@ class Dispatch(Option):
     DEPENDENCIES = "dependencies"  #: once the earlier parts that share a robot or object have
 
 
+class Durations(Option):
+    """Where the arcs' durations come from (docs/execution.md#durations)."""
+
+    NOMINAL = "nominal"  #: the scenario's speeds, overheads and handling times (the paper's)
+    MOTION = "motion"  #: the timed motions that realise each arc, computed in the scene once
+
+
 class MotionPlanner(Option):
     """OMPL planner of arm motions."""
 

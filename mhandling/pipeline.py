@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mhandling.errors import MhandlingError, PlanningError
-from mhandling.options import RUN_MODES, Dispatch, Mode
+from mhandling.options import RUN_MODES, Dispatch, Durations, Mode
 
 if TYPE_CHECKING:
     from mhandling.io.scenario import Scenario
@@ -48,6 +48,7 @@ class KinematicPlan:
         checker: The kinematic checker (its conversions and rejections).
         removed: Per object of the queue, the arcs the checker rejected and the planner
             removed, in order.
+        durations: Where the domain's durations come from (:class:`~mhandling.options.Durations`).
     """
 
     plan: Plan
@@ -55,6 +56,7 @@ class KinematicPlan:
     domain: Domain
     checker: KinematicChecker
     removed: dict[str, list[Arc]]
+    durations: str = "nominal"
 
     def __iter__(self) -> Iterator[Any]:
         """``plan, scene, removed = plan_with_kinematics(...)``, the tuple of release 0.1
@@ -76,6 +78,7 @@ def plan_with_kinematics(
     checker: KinematicChecker | None = None,
     stats: PlanStats | None = None,
     domain: Domain | None = None,
+    durations: str = "nominal",
 ) -> KinematicPlan:
     """Plan a scenario's queue (FIFO, through :func:`~mhandling.planning.solve.solve`) with
     backtracking on kinematically impossible arcs.
@@ -86,8 +89,13 @@ def plan_with_kinematics(
         scene: Its scene, if already built.
         checker: A checker of that scene, to read its records afterwards.
         stats: Filled with the planner's statistics.
-        domain: Its domain (:func:`~mhandling.io.inputs.domain_of`), if already compiled.
+        domain: Its domain (:func:`~mhandling.io.inputs.domain_of`), if already compiled
+            (with nominal durations).
+        durations: ``"nominal"`` (the scenario's) or ``"motion"`` (the timed motions of
+            :mod:`mhandling.sim.durations`, computed once per scene and cached); the plan's
+            :attr:`KinematicPlan.domain` has them.
     """
+    check_durations(durations)
     from mhandling.io.inputs import domain_of
     from mhandling.planning.planner import PlanStats
     from mhandling.planning.solve import solve
@@ -98,9 +106,13 @@ def plan_with_kinematics(
     checker = checker if checker is not None else make_checker(scene)
     stats = stats if stats is not None else PlanStats()
     domain = domain if domain is not None else domain_of(scenario)
+    if durations == Durations.MOTION:
+        from mhandling.sim.durations import motion_domain
+
+        domain = motion_domain(scene, domain, checker=checker)
     plan = solve(domain, planner, checker=checker, stats=stats, annotate=False)
     removed = {o.name: list(stats.removed_arcs.get(o.name, [])) for o in domain.objects}
-    return KinematicPlan(plan, scene, domain, checker, removed)
+    return KinematicPlan(plan, scene, domain, checker, removed, Durations(durations))
 
 
 class UndeliverableError(PlanningError):
@@ -136,6 +148,11 @@ def check_dispatch(dispatch: str) -> None:
     Dispatch.parse(dispatch, RunModeError)
 
 
+def check_durations(durations: str) -> None:
+    """Raise :class:`RunModeError` unless ``durations`` names where durations come from."""
+    Durations.parse(durations, RunModeError)
+
+
 def run_scenario(
     scenario: Scenario,
     *,
@@ -148,6 +165,7 @@ def run_scenario(
     seed: int = 0,
     failures: tuple[FailureRule, ...] = (),
     dispatch: str = "commands",
+    durations: str = "motion",
 ) -> dict[str, Any]:
     """Plan ``scenario`` with the kinematic check, execute it and return the run report.
 
@@ -162,6 +180,8 @@ def run_scenario(
         failures: Failures to inject (each triggers replanning).
         dispatch: How commands start: ``"commands"`` (the paper's rule) or
             ``"dependencies"`` (see :class:`~mhandling.sim.execution.executor.Executor`).
+        durations: The arcs' durations of the plan: ``"motion"`` (default) or ``"nominal"``
+            (see :func:`plan_with_kinematics`).
 
     Returns:
         The run report as a JSON-ready dict of format :data:`RUN_FORMAT` (its fields are in
@@ -178,6 +198,7 @@ def run_scenario(
     """
     check_mode(mode)
     check_dispatch(dispatch)
+    check_durations(durations)
     from mhandling.io.inputs import domain_of
     from mhandling.plans.validate import checked_json
     from mhandling.sim.execution.failures import check_rules
@@ -187,10 +208,13 @@ def run_scenario(
     from mhandling.sim.render import ensure_gl
 
     ensure_gl()
-    planned = plan_with_kinematics(scenario, domain=domain)
+    planned = plan_with_kinematics(scenario, domain=domain, durations=durations)
     removed = planned.removed
     checked_json(
-        planned.plan, domain, scenario.source, {o: [a.key for a in r] for o, r in removed.items()}
+        planned.plan,
+        planned.domain,
+        scenario.source,
+        {o: [a.key for a in r] for o, r in removed.items()},
     )
     return execute_plan(
         scenario,
@@ -270,6 +294,7 @@ def execute_plan(
         "scenario": scenario.name,
         "mode": mode,
         "dispatch": dispatch,
+        "durations": str(planned.durations),
         "planned_makespan": _num(plan.makespan),
         "executed_makespan": _num(report.executed_makespan),
         "delivered": list(report.delivered),
@@ -373,8 +398,10 @@ def load_run(
     failures: tuple[FailureRule, ...] = (),
     dispatch: str = "commands",
     outputs: tuple[Path | None, ...] = (),
+    durations: str = "motion",
 ) -> RunInput:
-    """Check what ``mhandling run`` was given before a long run: the mode and the dispatch,
+    """Check what ``mhandling run`` was given before a long run: the mode, the dispatch, the
+    durations,
     INPUT (a scenario), the failure rules among its domain and that the folders of
     ``outputs`` (None: not written) can be made.
 
@@ -386,6 +413,7 @@ def load_run(
 
     check_mode(mode)
     check_dispatch(dispatch)
+    check_durations(durations)
     loaded = load_input(input)
     if loaded.scenario is None:
         raise PlanningError(
@@ -413,7 +441,9 @@ def check_planned(run: RunInput, planned: KinematicPlan) -> None:
     plan, checker = planned.plan, planned.checker
     if plan.skipped:
         raise UndeliverableError(run.scenario.source, plan, checker.rejections)
-    checked_json(plan, run.domain, run.source, checker.rejected_arcs())  # the plan of the report
+    checked_json(
+        plan, planned.domain, run.source, checker.rejected_arcs()
+    )  # the plan of the report
 
 
 def write_report(report: dict[str, Any], path: Path) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import tempfile
 
 # MuJoCo picks its OpenGL backend when it is first imported, and test modules are imported
 # at collection: choose headless EGL before any of them can import mujoco.
@@ -11,6 +12,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 # in the command lines the tests start (mhandling.plans.validate.CHECK_ENV): an invalid plan fails
 # the test that made it, naming the rule.
 os.environ["MHANDLING_CHECK_PLANS"] = "1"
+# Motion durations are cached per scene (mhandling.sim.durations): in a folder of this test
+# session, shared by its command lines, never the user's cache.
+os.environ.setdefault("MHANDLING_CACHE", tempfile.mkdtemp(prefix="mhandling-test-cache-"))
 
 import random
 from pathlib import Path

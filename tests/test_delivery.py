@@ -36,7 +36,7 @@ def _scenario(name: str) -> Scenario:
 
 @functools.cache
 def _report(name: str) -> dict[str, Any]:
-    return run_scenario(_scenario(name))
+    return run_scenario(_scenario(name), durations="nominal")  # the paper's plans
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
@@ -69,7 +69,7 @@ def test_without_the_retreat_the_released_object_is_dragged_through_the_fingers(
     # the run's collision check at work: when KL lets go of a cylinder on M1's tray and stays
     # where it is, M1 drives the cylinder out through KL's open fingers
     monkeypatch.setattr(Motions, "add_retreat", lambda self, task: None)
-    report = run_scenario(_scenario("two_arms_one_mobile"))
+    report = run_scenario(_scenario("two_arms_one_mobile"), durations="nominal")
     assert report["collisions"], "expected the check to see the fingers in the cylinder"
     assert all("KL/gripper/" in c and "/cylinder_collision" in c for c in report["collisions"])
 

@@ -38,7 +38,9 @@ def test_a_command_splits_into_hand_overs_that_share_nothing() -> None:
 
 @functools.cache
 def _run(name: str, dispatch: str) -> dict[str, Any]:
-    return run_scenario(load_scenario(bundled_scenarios()[name]), dispatch=dispatch)
+    return run_scenario(
+        load_scenario(bundled_scenarios()[name]), dispatch=dispatch, durations="nominal"
+    )
 
 
 @pytest.mark.parametrize("name", ["two_arms_one_mobile", "simple_factory"])

@@ -101,7 +101,11 @@ def test_the_wheel_runs_the_main_job_in_a_new_venv(tmp_path: Path) -> None:
     assert Path(doctor["lock_file"]).is_relative_to(venv)  # the lock shipped in the wheel
     assert doctor["warnings"] == [] and doctor["gl"]["egl"]["works"]
     assert all(p["status"] == "ok" for p in doctor["packages"]), doctor["packages"]
-    _run([mhandling, "run", "two_arms_two_mobiles", "--json", "run.json"], cwd=work, timeout=1200)
+    _run(
+        [mhandling, "run", "two_arms_two_mobiles", "--json", "run.json", "--durations", "nominal"],
+        cwd=work,
+        timeout=1200,
+    )
     report = json.loads((work / "run.json").read_text())
     assert report["delivered"] == ["object1", "object2", "object3"]
     assert report["undelivered"] == [] and report["collisions"] == []

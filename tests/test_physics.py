@@ -354,7 +354,9 @@ def test_a_crash_stays_shallow_in_dynamics_and_is_counted() -> None:
 
 @functools.cache
 def _physics_run(name: str) -> dict[str, Any]:
-    return run_scenario(load_scenario(bundled_scenarios()[name]), mode="physics")
+    return run_scenario(
+        load_scenario(bundled_scenarios()[name]), mode="physics", durations="nominal"
+    )
 
 
 @pytest.mark.parametrize(
@@ -448,7 +450,18 @@ def test_mhandling_run_mode_physics(
     scenario = write_yaml(tmp_path, data, "one.yaml")
     out_json = tmp_path / "run.json"
     code, out, err = run(
-        ["run", str(scenario), "--mode", "physics", "--json", str(out_json)], capsys, monkeypatch
+        [
+            "run",
+            str(scenario),
+            "--mode",
+            "physics",
+            "--json",
+            str(out_json),
+            "--durations",
+            "nominal",
+        ],
+        capsys,
+        monkeypatch,
     )
     assert code == 0, (out, err)
     assert "physics run" in out and "delivered 1, undelivered 0" in out

@@ -250,6 +250,7 @@ def test_the_run_report_lists_replans_and_executed_actions(tmp_path: Path) -> No
         out,
         Console(file=io.StringIO(), width=160),
         failures=(parse_rule("ee=M1,times=0"),),
+        durations="nominal",
     )
     assert status == 0
     report = json.loads(out.read_text())

@@ -64,7 +64,11 @@ def test_a_run_is_recorded_at_a_fixed_frame_rate(tmp_path: Path) -> None:
 
 @functools.cache
 def _full_report() -> str:
-    return json.dumps(run_scenario(load_scenario(bundled_scenarios()["two_arms_two_mobiles"])))
+    return json.dumps(
+        run_scenario(
+            load_scenario(bundled_scenarios()["two_arms_two_mobiles"]), durations="nominal"
+        )
+    )
 
 
 def test_run_scenario_reports_the_executed_plan_as_json() -> None:
@@ -116,7 +120,10 @@ def test_run_command_prints_a_summary_and_writes_the_report(tmp_path: Path) -> N
     out = tmp_path / "out" / "report.json"
     buf = io.StringIO()
     console = Console(file=buf, width=120)
-    assert run_command("two_arms_two_mobiles", "kinematic", None, out, console) == 0
+    assert (
+        run_command("two_arms_two_mobiles", "kinematic", None, out, console, durations="nominal")
+        == 0
+    )
     report = json.loads(out.read_text())
     assert report["delivered"] == ["object1", "object2", "object3"]
     printed = buf.getvalue()
@@ -135,7 +142,12 @@ def test_run_command_exits_1_when_an_object_is_not_delivered(
     path.write_text(yaml.safe_dump(data))
     out = tmp_path / "report.json"
     buf = io.StringIO()
-    assert run_command(str(path), "kinematic", None, out, Console(file=buf, width=160)) == 1
+    assert (
+        run_command(
+            str(path), "kinematic", None, out, Console(file=buf, width=160), durations="nominal"
+        )
+        == 1
+    )
     report = json.loads(out.read_text())
     assert report["delivered"] == [] and report["undelivered"] == ["object1"]
     assert report["objects"]["object1"]["delivered_at"] is None
@@ -156,7 +168,12 @@ def test_run_command_exits_1_on_a_collision_and_lists_them(
     path.write_text(yaml.safe_dump(_one_object_data()))
     out = tmp_path / "report.json"
     buf = io.StringIO()
-    assert run_command(str(path), "kinematic", None, out, Console(file=buf, width=160)) == 1
+    assert (
+        run_command(
+            str(path), "kinematic", None, out, Console(file=buf, width=160), durations="nominal"
+        )
+        == 1
+    )
     report = json.loads(out.read_text())
     assert report["delivered"] == ["object1"] and report["undelivered"] == []
     first, _ = report["collisions"]

@@ -19,7 +19,7 @@ from mhandling.cli.common import (
     write,
 )
 from mhandling.errors import PlanningError
-from mhandling.options import QUEUE_PLANNERS, Backend, Order, Planner, Timing
+from mhandling.options import QUEUE_PLANNERS, Backend, Durations, Order, Planner, Timing
 
 if TYPE_CHECKING:
     from mhandling.plans.plan import Plan
@@ -119,6 +119,15 @@ def plan(
             "plan around the arcs it cannot realise (backtracking of Algorithm 1).",
         ),
     ] = False,
+    durations: Annotated[
+        str,
+        typer.Option(
+            "--durations",
+            help="nominal (the scenario's speeds and handling times, the paper's; default) or "
+            "motion (the timed motions of each arc in the scenario's MuJoCo scene, computed "
+            "once and cached; needs a scenario, implies --kinematics).",
+        ),
+    ] = "nominal",
 ) -> None:
     """Plan the queue of objects; print a summary, the lower bound and the command list."""
     import time
@@ -133,9 +142,16 @@ def plan(
     check_choice(order, Order, "--order")
     check_choice(timing, Timing, "--timing")
     check_choice(backend, Backend, "--backend")
+    check_choice(durations, Durations, "--durations")
     check_limits(1.0 if time_limit is None else time_limit, 1 if workers is None else workers)
     if planner == "cpsat" and kinematics:
         raise PlanningError("--kinematics: the cpsat planner cannot use the kinematic check")
+    if planner == "cpsat" and durations == Durations.MOTION:
+        raise PlanningError(
+            "--durations motion plans with the kinematic check, which the cpsat planner cannot use"
+        )
+    # motion durations exist for the arcs the robots can realise: the others must be checked
+    kinematics = kinematics or durations == Durations.MOTION
     if planner == "cpsat" and order != "fifo":
         raise PlanningError("--order applies to the sipp and paper planners, not to cpsat")
     loaded = load_input(input)
@@ -144,13 +160,20 @@ def plan(
     status = f"planning with {planner}, order {order}"
     if kinematics:
         status = "building the scene and checking arcs with inverse kinematics"
+    if durations == Durations.MOTION:
+        status = "building the scene and timing the motions of the arcs (once per scene)"
     with console.status(status):
         checker = None
         if kinematics:
             from mhandling.sim.grasp.checker import make_checker
             from mhandling.sim.scene.builder import build_scene
 
-            checker = make_checker(build_scene(scenario_of(input)))
+            scene = build_scene(scenario_of(input))
+            checker = make_checker(scene)
+            if durations == Durations.MOTION:
+                from mhandling.sim.durations import motion_domain
+
+                domain = motion_domain(scene, domain, checker=checker)
         result = solve(
             domain,
             planner,

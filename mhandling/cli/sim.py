@@ -106,6 +106,14 @@ def run(
             "dependencies (independent hand-overs of a command start on their own)."
         ),
     ] = "commands",
+    durations: Annotated[
+        str,
+        typer.Option(
+            help="motion (the arcs' durations from the timed motions that realise them, "
+            "computed once per scene and cached) or nominal (the scenario's speeds and "
+            "handling times, as the paper's plans)."
+        ),
+    ] = "motion",
     frames: Annotated[
         Path | None,
         typer.Option("--frames", help="With --video: also write six frames of it as one PNG."),
@@ -123,7 +131,15 @@ def run(
     if frames is not None and video is None:
         raise PlanningError("--frames needs --video (the frames are taken from the video)")
     status = run_command(
-        input, mode, video, json_out, console, failures=failures, seed=seed, dispatch=dispatch
+        input,
+        mode,
+        video,
+        json_out,
+        console,
+        failures=failures,
+        seed=seed,
+        dispatch=dispatch,
+        durations=durations,
     )
     if frames is not None and video is not None:
         from mhandling.sim.video import frame_sheet
@@ -144,6 +160,7 @@ def run_command(
     failures: tuple[FailureRule, ...] = (),
     seed: int = 0,
     dispatch: str = "commands",
+    durations: str = "motion",
 ) -> int:
     """``mhandling run``: plan and execute INPUT (:mod:`mhandling.pipeline`), print progress
     and a summary (with the first :data:`LISTED` collisions), write the JSON report and the
@@ -161,15 +178,24 @@ def run_command(
     from mhandling import pipeline
 
     run = pipeline.load_run(
-        input, mode, failures=failures, dispatch=dispatch, outputs=(video, json_out)
+        input,
+        mode,
+        failures=failures,
+        dispatch=dispatch,
+        outputs=(video, json_out),
+        durations=durations,
     )
     scenario = run.scenario
     started = time.perf_counter()
     from mhandling.sim.render import ensure_gl
 
     ensure_gl()
-    with console.status(f"{scenario.name}: planning with the kinematic check"):
-        planned = pipeline.plan_with_kinematics(run.scenario, domain=run.domain)
+    with console.status(
+        f"{scenario.name}: planning with the kinematic check ({durations} durations)"
+    ):
+        planned = pipeline.plan_with_kinematics(
+            run.scenario, domain=run.domain, durations=durations
+        )
     pipeline.check_planned(run, planned)
     plan = planned.plan
     total = sum(len(c.actions) for c in plan.commands)

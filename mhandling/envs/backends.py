@@ -94,6 +94,8 @@ class KinematicBackend:
         failures: Failure rules (:mod:`mhandling.sim.execution.failures`) as strings.
         source: What the environment was made of, for messages.
         dt: Control step of the executor [s].
+        durations: ``"motion"`` (default): :attr:`domain` has the motion durations of the
+            scene (:mod:`mhandling.sim.durations`, cached); ``"nominal"``: the scenario's.
     """
 
     mode = "kinematic"
@@ -107,6 +109,7 @@ class KinematicBackend:
         failures: Sequence[str] = (),
         source: str = "",
         dt: float = 0.02,
+        durations: str = "motion",
     ) -> None:
         from mhandling.sim.scene.builder import build_scene
 
@@ -119,7 +122,8 @@ class KinematicBackend:
 
         self.tables = tables
         self.dt = dt
-        #: the scenario's domain, compiled once (the executor of every episode gets it)
+        #: the scenario's domain, compiled once (the executor of every episode gets it), with
+        #: the ``durations`` asked for
         self.domain = domain_of(scenario)
         try:
             self.rules = tuple(parse_rule(text) for text in failures)
@@ -130,6 +134,13 @@ class KinematicBackend:
         self.executor: Any = None
         self._bound: Bound | None = None
         self._checker: Any = None
+        #: the motion durations (None: nominal durations)
+        self.motion: Any = None
+        if durations == "motion":
+            from mhandling.sim.durations import motion_durations
+
+            self.motion = motion_durations(self.scene, self.domain, checker=self.checker())
+            self.domain = self.motion.apply(self.domain)
         tb = tables
         self._ees = [{int(tb.act_src_ee[k]), int(tb.act_tgt_ee[k])} for k in range(tb.en.n_arcs)]
 
@@ -207,13 +218,18 @@ def make_backend(
     *,
     failures: Sequence[str] = (),
     source: str = "",
+    durations: str = "motion",
 ) -> Backend:
     """The backend of ``mode`` (arguments as for :class:`KinematicBackend`); raise
     :class:`ModeUnavailableError` for one not available."""
     if mode == "abstract":
         return AbstractBackend()
     if mode == "kinematic":
-        return KinematicBackend(scenario, tables, failures=failures, source=source)
+        return KinematicBackend(
+            scenario, tables, failures=failures, source=source, durations=durations
+        )
     if mode == "physics":
-        return PhysicsBackend(scenario, tables, failures=failures, source=source)
+        return PhysicsBackend(
+            scenario, tables, failures=failures, source=source, durations=durations
+        )
     raise ModeUnavailableError(f"mode {mode!r} is not available")

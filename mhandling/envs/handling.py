@@ -22,11 +22,11 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
-from mhandling.envs.backends import Backend, make_backend
+from mhandling.envs.backends import Backend, KinematicBackend, make_backend
 from mhandling.envs.decision import Bound, DecisionCore, Enumeration, Tables
 from mhandling.envs.render import make_renderer
 from mhandling.errors import EnvConfigError, InputError
-from mhandling.options import QUEUE_PLANNERS, TIME_TOL, Mode, Planner, RenderMode
+from mhandling.options import QUEUE_PLANNERS, TIME_TOL, Durations, Mode, Planner, RenderMode
 from mhandling.planning.domain import Domain
 
 #: ``info["end"]`` of an episode's last step -> how a summary says it ("ended ...")
@@ -61,6 +61,7 @@ OPTIONS = (
     "width",
     "height",
     "failures",
+    "durations",
 )
 
 
@@ -91,6 +92,11 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             ``mhandling run --fail`` (``ee=M1,after=3``; :mod:`mhandling.sim.execution.failures`);
             their
             draws are seeded by ``reset(seed=...)``.
+        durations: Where the arcs' durations come from (:class:`~mhandling.options.Durations`):
+            ``"motion"`` (the timed motions of each arc in the scene, computed once per scene
+            and cached; :mod:`mhandling.sim.durations`) or ``"nominal"`` (the scenario's).
+            Default: ``"motion"`` in the kinematic and physics modes, ``"nominal"`` in the
+            abstract mode (the committed results of the ``-v0`` ids).
     """
 
     #: the factory of every episode (a scenario's); None when each reset draws one
@@ -113,6 +119,8 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self.source = loaded.source
         domain = loaded.domain
         self._configure(domain, Enumeration.of(domain), **options)
+        if self.durations == Durations.MOTION:
+            domain = self._motion_domain(domain)
         self._fixed = self.tables.bind(domain)
 
     # ---------------------------------------------------------------- set-up
@@ -132,10 +140,14 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         width: int = 480,
         height: int = 360,
         failures: tuple[str, ...] | list[str] = (),
+        durations: str | None = None,
     ) -> None:
         """Check the arguments (those of :class:`HandlingEnv`) and build the spaces; raise
         :class:`EnvConfigError`."""
         Mode.parse(mode, EnvConfigError)
+        if durations is None:
+            durations = Durations.NOMINAL if mode == Mode.ABSTRACT else Durations.MOTION
+        self.durations = Durations.parse(durations, EnvConfigError)
         if render_mode is not None:
             RenderMode.parse(render_mode, EnvConfigError)
         display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
@@ -195,8 +207,27 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
         self._n_delivered = 0
         self._renderer: Any = None
         self.backend: Backend = make_backend(
-            mode, self.scenario, self.tables, failures=self.failures, source=self.source
+            mode,
+            self.scenario,
+            self.tables,
+            failures=self.failures,
+            source=self.source,
+            durations=self.durations,
         )
+
+    def _motion_domain(self, domain: Domain) -> Domain:
+        """``domain`` with the motion durations of the scenario's scene, without the arcs the
+        robots cannot realise (as the kinematic check would find): the backend's in the
+        kinematic and physics modes, else computed (or read from the cache) here."""
+        if isinstance(self.backend, KinematicBackend) and self.backend.motion is not None:
+            return self.backend.motion.apply(domain, feasible=True)
+        if self.scenario is None:
+            raise EnvConfigError(
+                f"durations 'motion' need a scenario with a scene; {self.source} has none"
+            )
+        from mhandling.sim.durations import scenario_motion_domain
+
+        return scenario_motion_domain(self.scenario, domain, feasible=True)
 
     def _draw(self) -> Bound:
         """The factory of the next episode (a fixed one here)."""

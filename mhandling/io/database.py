@@ -9,9 +9,11 @@ in metres. See docs/scenarios.md#the-configuration-database.
 from __future__ import annotations
 
 import json
+import os
 import sqlite3
 from collections import defaultdict
 from collections.abc import Iterator
+from dataclasses import dataclass
 from itertools import permutations
 from pathlib import Path
 from typing import Any
@@ -161,7 +163,7 @@ def fill(con: sqlite3.Connection, sc: Scenario) -> None:
                             ga,
                             ej.name,
                             gb,
-                            ei.handling_time + ej.handling_time,
+                            sc.handling_time(ei.name, ej.name),
                         ),
                     )
     for i, o in enumerate(sc.objects):
@@ -354,3 +356,105 @@ def domain_from_db(con: sqlite3.Connection, source: str = "<database>") -> Domai
         )
     )
     return Domain(scenario, ees, workspaces, objects).check(source)
+
+
+# --------------------------------------------------------------------------- motion durations
+
+#: the tables of the motion-duration cache (mhandling.sim.durations): one row per computed set
+#: (a scene's fingerprint), one per arc or travel duration of it. They live in a configuration
+#: database or, for a scenario file (whose database is in memory), in :func:`cache_file`.
+MOTION_SCHEMA = """
+CREATE TABLE IF NOT EXISTS motion_sets (fingerprint TEXT PRIMARY KEY, scenario TEXT NOT NULL,
+  plannings INTEGER NOT NULL, seconds REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS motion_durations (
+  fingerprint TEXT NOT NULL REFERENCES motion_sets(fingerprint),
+  kind TEXT NOT NULL CHECK (kind IN ('arc', 'travel', 'infeasible')), owner TEXT NOT NULL,
+  source TEXT NOT NULL, target TEXT NOT NULL, duration REAL NOT NULL CHECK (duration >= 0),
+  PRIMARY KEY (fingerprint, kind, owner, source, target));
+"""
+
+#: environment variable naming the folder of the persistent cache file
+CACHE_ENV = "MHANDLING_CACHE"
+#: name of the cache file in that folder
+CACHE_NAME = "motion_durations.db"
+
+
+@dataclass(frozen=True)
+class StoredDurations:
+    """One set of motion durations [s] as stored.
+
+    Attributes:
+        arcs: By ``(object, source state, target state)``, the states as printed
+            (``ee/grasp@workspace``).
+        travel: By ``(end-effector, from workspace, to workspace)``.
+        plannings: Motion plannings their computation made.
+        seconds: Wall time of that computation [s].
+        infeasible: The arcs ``(object, source, target)`` whose conversion failed (rows of
+            kind ``infeasible``, duration 0).
+    """
+
+    arcs: dict[tuple[str, str, str], float]
+    travel: dict[tuple[str, str, str], float]
+    plannings: int = 0
+    seconds: float = 0.0
+    infeasible: frozenset[tuple[str, str, str]] = frozenset()
+
+
+def cache_file() -> Path:
+    """The persistent cache of motion durations for scenario files: ``$MHANDLING_CACHE``/
+    :data:`CACHE_NAME`, else under ``$XDG_CACHE_HOME/mhandling`` (``~/.cache/mhandling``)."""
+    folder = os.environ.get(CACHE_ENV)
+    if not folder:
+        base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        folder = str(Path(base) / "mhandling")
+    return Path(folder) / CACHE_NAME
+
+
+def read_motion_durations(con: sqlite3.Connection, fingerprint: str) -> StoredDurations | None:
+    """The set stored under ``fingerprint``, None when there is none (or no such table)."""
+    try:
+        head = con.execute(
+            "SELECT plannings, seconds FROM motion_sets WHERE fingerprint = ?", (fingerprint,)
+        ).fetchone()
+        if head is None:
+            return None
+        rows = con.execute(
+            "SELECT kind, owner, source, target, duration FROM motion_durations "
+            "WHERE fingerprint = ?",
+            (fingerprint,),
+        ).fetchall()
+    except sqlite3.OperationalError:  # no such table
+        return None
+    arcs = {(o, s, t): float(d) for k, o, s, t, d in rows if k == "arc"}
+    travel = {(o, s, t): float(d) for k, o, s, t, d in rows if k == "travel"}
+    infeasible = frozenset((o, s, t) for k, o, s, t, _ in rows if k == "infeasible")
+    return StoredDurations(arcs, travel, int(head[0]), float(head[1]), infeasible)
+
+
+def write_motion_durations(
+    con: sqlite3.Connection, fingerprint: str, scenario: str, stored: StoredDurations
+) -> None:
+    """Store ``stored`` under ``fingerprint``, replacing the sets of other fingerprints of the
+    same scenario (a changed scene invalidates them), and commit."""
+    con.executescript(MOTION_SCHEMA)
+    old = [
+        r[0]
+        for r in con.execute(
+            "SELECT fingerprint FROM motion_sets WHERE scenario = ?", (scenario,)
+        ).fetchall()
+    ]
+    for f in [*old, fingerprint]:
+        con.execute("DELETE FROM motion_durations WHERE fingerprint = ?", (f,))
+        con.execute("DELETE FROM motion_sets WHERE fingerprint = ?", (f,))
+    con.execute(
+        "INSERT INTO motion_sets VALUES (?, ?, ?, ?)",
+        (fingerprint, scenario, stored.plannings, stored.seconds),
+    )
+    rows = [("arc", *k, d) for k, d in sorted(stored.arcs.items())]
+    rows += [("travel", *k, d) for k, d in sorted(stored.travel.items())]
+    rows += [("infeasible", *k, 0.0) for k in sorted(stored.infeasible)]
+    con.executemany(
+        "INSERT INTO motion_durations VALUES (?, ?, ?, ?, ?, ?)",
+        [(fingerprint, *r) for r in rows],
+    )
+    con.commit()

@@ -171,6 +171,11 @@ class Scenario:
         )
         return ee.move_overhead + d / (ee.speed if loaded else ee.empty_speed)
 
+    def handling_time(self, giver: str, taker: str) -> float:
+        """Duration [s] of a grasp transition from ``giver`` to ``taker``, grasp and release:
+        the sum of their ``handling_time``."""
+        return self.ee(giver).handling_time + self.ee(taker).handling_time
+
     def exchangeable(self, otype: str, ei: str, ga: str, ej: str, gb: str) -> bool:
         """Whether ``ei`` holding with ``ga`` can hand an object of ``otype`` to ``ej`` with
         ``gb`` (and back)."""

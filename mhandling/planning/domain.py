@@ -10,8 +10,8 @@ docs/scenarios.md#the-planning-domain.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Collection, Iterable, Mapping
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from pathlib import Path
 from typing import Any
@@ -206,17 +206,51 @@ class Domain:
     def travel_time(self, ee: str, source: str | None, target: str) -> float:
         """Empty-travel time [s] of ``ee`` from workspace ``source`` to ``target``.
 
-        The shortest chain of the listed travel durations; 0 for the same workspace or when
-        ``source`` is ``None`` (an end-effector with no home starts where it is needed); ``inf``
-        when the target cannot be reached.
+        The shortest chain of the listed travel durations; for the same workspace the listed
+        duration from it to itself (an arm going from where it let one object go to where it
+        takes the next; motion durations list it), else 0; 0 when ``source`` is ``None`` (an
+        end-effector with no home starts where it is needed); ``inf`` when the target cannot be
+        reached.
         """
-        if source is None or source == target:
+        if source is None:
             return 0.0
+        if source == target:
+            return self.ee(ee).travel.get((source, target), 0.0)
         table = self._travel_cache.get(ee)
         if table is None:
             table = _all_pairs(self.ee(ee).travel)
             self._travel_cache[ee] = table
         return table.get((source, target), math.inf)
+
+    def with_durations(
+        self,
+        arcs: Mapping[tuple[str, State, State], float],
+        travel: Mapping[tuple[str, str, str], float],
+        without: Collection[tuple[str, State, State]] = (),
+    ) -> Domain:
+        """The same domain with other durations [s]: ``arcs`` by ``(object, source,
+        target)``, ``travel`` by ``(end-effector, from, to)`` (a workspace to itself too).
+        Arcs and travel not listed keep theirs; the arcs ``without`` are left out."""
+        drop = set(without)
+        objects = tuple(
+            replace(
+                o,
+                arcs=tuple(
+                    replace(a, duration=arcs[(o.name, a.source, a.target)])
+                    if (o.name, a.source, a.target) in arcs
+                    else a
+                    for a in o.arcs
+                    if (o.name, a.source, a.target) not in drop
+                ),
+            )
+            for o in self.objects
+        )
+        ees = []
+        for e in self.end_effectors:
+            table = dict(e.travel)
+            table.update({(a, b): d for (name, a, b), d in travel.items() if name == e.name})
+            ees.append(replace(e, travel=table))
+        return Domain(self.scenario, tuple(ees), self.workspaces, objects)
 
     def with_objects(self, objects: Iterable[ObjectSpec]) -> Domain:
         """The same factory with another queue of objects."""

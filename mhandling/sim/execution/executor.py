@@ -70,7 +70,8 @@ __all__ = [
     "execute_kinematic",
 ]
 
-#: handling time [s] of a grasp or ungrasp whose arc has no duration
+#: handling time [s] of a grasp or ungrasp between end-effectors that have none (the
+#: scenario's handling times; not the arc's duration, which may include the giver's retreat)
 DEFAULT_HANDLING = 1.0
 #: a move whose goal is taken by a robot or an object that will move away waits, trying again
 #: every WAIT_STEP [s] ...
@@ -472,7 +473,7 @@ class Executor:
                 if a.type is ActionType.GRASP and arm:  # the physics world's reach
                     point = grasp_point(self.scene, a.object, step.target.grasp)
                     self.world.check_grasp(a.object, a.ee, point)
-                dur = step.end - step.start
+                dur = self.scene.scenario.handling_time(step.source.ee, step.target.ee)
                 dur = dur if dur > 0 else DEFAULT_HANDLING
                 self.where.transfer_times.setdefault((a.object, k), []).append(t)
                 task = Task(a, k, t, dur, direct=item.direct)

@@ -60,7 +60,7 @@ class KinematicChecker:
     def __call__(self, obj: ObjectSpec, steps: tuple[Step, ...]) -> tuple[State, State] | None:
         t0 = time.perf_counter()
         self.calls += 1
-        name = self._object_name(obj)
+        name = self.object_name(obj)
         try:
             for step in steps:
                 conv = self.convert(name, step)
@@ -104,7 +104,8 @@ class KinematicChecker:
         where = tuple(round(v, 3) for v in pose.position + pose.quaternion)
         return (step.source, step.target, ctx.object_type(obj), ctx.object_model(obj), where)
 
-    def _object_name(self, obj: ObjectSpec) -> str:
+    def object_name(self, obj: ObjectSpec) -> str:
+        """The scene object that stands for ``obj`` (itself, or the first of its type)."""
         if obj.name in self.scene.objects:
             return obj.name
         for o in self.scene.scenario.objects:  # a domain object of a known type

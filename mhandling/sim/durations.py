@@ -1,0 +1,417 @@
+"""Arc durations from motions: what the executor's timed motions take, computed once per arc
+in the scene and cached.
+
+:func:`compute_durations` converts every arc of every object (through the kinematic checker,
+whose cache the planner then reuses) and times the motions that realise it, with the
+executor's planners (:func:`~mhandling.sim.motion.arm.plan_arm`,
+:func:`~mhandling.sim.motion.base.plan_base`, seeded) and timing
+(:func:`~mhandling.sim.motion.timing.time_optimal`):
+
+- a grasp transition: the scenario's handling times of the two end-effectors, plus the time
+  of the giver's retreat when the giver is an arm (the executor runs it after the release);
+- a displacement: the loaded motion from the end-effector's configuration where it took the
+  object (its configuration in a transition into the source state) to its configuration where
+  it hands it on (in a transition out of the target state; the displacement's own target
+  configuration when there is none), since the executor moves straight to the transfer;
+- the empty travel of a movable end-effector from workspace ``a`` to ``b``: from where it is
+  after letting an object go in ``a`` (an arm: the end of its retreat) to its configuration
+  taking one in ``b``; for an arm also from ``a`` to itself (the plan's nominal travel counts
+  0 there, the arm moves all the same).
+
+An arc whose conversion fails keeps its nominal duration (the checker rejects it anyway); a
+motion that cannot be planned from the home keyframe is timed on the straight joint path.
+Travel configurations are those of the first object of the queue that has them.
+
+:func:`motion_domain` applies them, read from the cache when the scene's fingerprint
+(:func:`fingerprint`: the compiled scene's MJCF, the nominal domain and the motion limits) is
+stored there (:mod:`mhandling.io.database`, tables ``motion_sets`` and ``motion_durations``;
+the cache file :func:`~mhandling.io.database.cache_file` for scenario files). Times in
+seconds.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import sqlite3
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from mhandling.io import database
+from mhandling.io.scenario import Scenario
+from mhandling.planning.domain import Arc, ArcKind, Domain, ObjectSpec, State
+from mhandling.plans.plan import Step
+from mhandling.sim.grasp.checker import KinematicChecker, make_checker
+from mhandling.sim.grasp.conversion import StepConversion
+from mhandling.sim.motion import paths, timing
+from mhandling.sim.motion.arm import plan_arm
+from mhandling.sim.motion.base import plan_base
+from mhandling.sim.motion.errors import MotionError
+from mhandling.sim.motion.paths import JointPath
+from mhandling.sim.render import default_data
+from mhandling.sim.scene import names
+from mhandling.sim.scene.builder import Scene
+
+#: an end-effector's joints and their values
+_Config = tuple[tuple[str, ...], np.ndarray]
+
+#: version of the rules above; part of the fingerprint, so that a change recomputes
+METHOD = 2
+
+
+@dataclass
+class MotionTimer:
+    """Times the motions of one scene from its home keyframe, each distinct one once.
+
+    Attributes:
+        scene: The scene.
+        seed: Seed of the motion planners (the executor's default is 0).
+        plannings: Motion plannings made (calls of ``plan_arm`` and ``plan_base``).
+    """
+
+    scene: Scene
+    seed: int = 0
+    plannings: int = 0
+    _memo: dict[tuple[object, ...], float] = field(default_factory=dict, repr=False)
+    _data: mujoco.MjData | None = field(default=None, repr=False)
+
+    @property
+    def data(self) -> mujoco.MjData:
+        if self._data is None:
+            self._data = default_data(self.scene.model)
+        return self._data
+
+    def motion(
+        self,
+        ee: str,
+        joints: Sequence[str],
+        q0: Sequence[float] | np.ndarray,
+        q1: Sequence[float] | np.ndarray,
+        obj: str | None = None,
+    ) -> float:
+        """Duration [s] of ``ee``'s motion from ``q0`` to ``q1`` (values of ``joints``),
+        planned as the executor plans it; ``obj`` is the object it carries or goes to take (no
+        obstacle)."""
+        start, goal = np.array(q0, dtype=float), np.array(q1, dtype=float)
+        joints = tuple(joints)
+        mobile = set(joints) == set(names.base_joints(ee))
+        if mobile:
+            i = joints.index(names.base_joints(ee)[2])
+            goal[i] = start[i] + math.remainder(goal[i] - start[i], 2 * math.pi)
+        if float(np.max(np.abs(goal - start))) < 1e-4:
+            return 0.0
+        key = (ee, joints, tuple(np.round(start, 4)), tuple(np.round(goal, 4)), obj)
+        if key in self._memo:
+            return self._memo[key]
+        info = self.scene.end_effectors[ee]
+        path = JointPath(joints, np.vstack([start, goal]))
+        try:
+            if info.active:
+                self.plannings += 1
+                found = plan_arm(
+                    self.scene,
+                    self.data,
+                    ee,
+                    goal,
+                    q_start=start,
+                    ignore_objects=() if obj is None else (obj,),
+                    seed=self.seed,
+                )
+                path = JointPath(joints, found.waypoints)
+            elif mobile:
+                self.plannings += 1
+                path = self._base_path(ee, joints, start, goal, obj)
+        except MotionError:
+            pass  # timed on the straight path
+        out = float(timing.time_optimal(path).duration)
+        self._memo[key] = out
+        return out
+
+    def _base_path(
+        self, ee: str, joints: tuple[str, ...], start: np.ndarray, goal: np.ndarray, obj: str | None
+    ) -> JointPath:
+        order = [joints.index(j) for j in names.base_joints(ee)]
+        view = mujoco.MjData(self.scene.model)
+        view.qpos[:] = self.data.qpos
+        m = self.scene.model
+        for j, v in zip(names.base_joints(ee), start[order], strict=True):
+            view.qpos[m.jnt_qposadr[m.joint(j).id]] = v
+        mujoco.mj_kinematics(m, view)
+        others = [e for e, i in self.scene.end_effectors.items() if i.kind == "mobile" and e != ee]
+        found = plan_base(
+            self.scene,
+            view,
+            ee,
+            goal[order],
+            seed=self.seed,
+            exclude=(*others, *(() if obj is None else (obj,))),
+        )
+        back = [found.joints.index(j) for j in joints]
+        return JointPath(joints, found.waypoints[:, back])
+
+    def retreat(self, conv: StepConversion, ee: str) -> float:
+        """Duration [s] of ``ee``'s retreat in ``conv`` (0 when it has none)."""
+        planned = [r for r in conv.retreat if r.ee == ee]
+        if not planned or any(r.joints != planned[0].joints for r in planned):
+            return 0.0
+        cfg = conv.config(ee)
+        if tuple(cfg.joints) != tuple(planned[0].joints):
+            return 0.0
+        q = np.vstack([np.asarray(cfg.q), *[np.asarray(r.q) for r in planned]])
+        return float(timing.time_optimal(JointPath(tuple(cfg.joints), q)).duration)
+
+
+@dataclass(frozen=True)
+class MotionDurations:
+    """The motion durations of a domain [s].
+
+    Attributes:
+        arcs: By ``(object, source, target)``.
+        travel: By ``(end-effector, from workspace, to workspace)``.
+        fingerprint: Of the scene and domain they were computed for.
+        plannings: Motion plannings their computation made (0: read from the cache).
+        seconds: Wall time of their computation [s].
+        cached: Whether they were read from the cache.
+        infeasible: The arcs whose conversion failed: the kinematic checker rejects them.
+    """
+
+    arcs: dict[tuple[str, State, State], float]
+    travel: dict[tuple[str, str, str], float]
+    fingerprint: str
+    plannings: int = 0
+    seconds: float = 0.0
+    cached: bool = False
+    infeasible: frozenset[tuple[str, State, State]] = frozenset()
+
+    def apply(self, domain: Domain, *, feasible: bool = False) -> Domain:
+        """``domain`` with these durations; with ``feasible``, without the arcs the robots
+        cannot realise (what a planner without the kinematic check needs, such as the
+        expert in abstract mode)."""
+        return domain.with_durations(self.arcs, self.travel, self.infeasible if feasible else ())
+
+
+def fingerprint(scene: Scene, domain: Domain, seed: int = 0) -> str:
+    """A hash of what the durations depend on: the compiled scene (its MJCF), the nominal
+    domain (arcs, handling times), the motion limits, the planners' seed and :data:`METHOD`."""
+    h = hashlib.sha256()
+    h.update(scene.spec.to_xml().encode())
+    h.update(json.dumps(domain.to_json(), sort_keys=True).encode())
+    limits = (paths.ARM_VMAX, paths.ARM_AMAX, paths.BASE_VMAX, paths.BASE_AMAX)
+    h.update(json.dumps([limits, timing.DEVIATION, seed, METHOD]).encode())
+    return h.hexdigest()
+
+
+def compute_durations(
+    scene: Scene,
+    domain: Domain,
+    *,
+    checker: KinematicChecker | None = None,
+    seed: int = 0,
+) -> MotionDurations:
+    """The motion durations of every arc and travel of ``domain`` (see the module docstring).
+
+    Args:
+        scene: The scene of the domain's scenario.
+        domain: The nominal domain (its transition durations are the handling times).
+        checker: The kinematic checker whose conversions to use (and fill); a new one when
+            None.
+        seed: Seed of the motion planners.
+    """
+    t0 = time.perf_counter()
+    checker = checker if checker is not None else make_checker(scene)
+    timer = MotionTimer(scene, seed)
+    convs: dict[tuple[str, State, State], StepConversion] = {}
+    infeasible: set[tuple[str, State, State]] = set()
+
+    def conv(o: ObjectSpec, a: Arc) -> StepConversion | None:
+        key = (o.name, a.source, a.target)
+        if key not in convs:
+            name = checker.object_name(o)
+            convs[key] = checker.convert(name, Step(a.source, a.target, 0.0, a.duration))
+        c = convs[key]
+        if not c.ok:
+            infeasible.add(key)
+        return c if c.ok else None
+
+    def q_of(c: StepConversion | None, ee: str) -> _Config | None:
+        if c is None:
+            return None
+        try:
+            cfg = c.config(ee)
+        except KeyError:
+            return None
+        return tuple(cfg.joints), np.asarray(cfg.q, dtype=float)
+
+    arcs: dict[tuple[str, State, State], float] = {}
+    release: dict[tuple[str, str], _Config] = {}  # where a giver is after letting go
+    take: dict[tuple[str, str], _Config] = {}  # where a taker takes
+    anywhere: dict[tuple[str, str], _Config] = {}  # any configuration there, first found
+    for o in domain.objects:
+        into: dict[State, list[Arc]] = {}
+        out_of: dict[State, list[Arc]] = {}
+        for a in o.arcs:
+            if a.kind == ArcKind.TRANSITION:
+                into.setdefault(a.target, []).append(a)
+                out_of.setdefault(a.source, []).append(a)
+        for a in o.arcs:
+            c = conv(o, a)
+            if c is None or a.kind != ArcKind.TRANSITION:
+                continue
+            giver, taker, ws = a.source.ee, a.target.ee, a.source.workspace
+            arcs[(o.name, a.source, a.target)] = a.duration + timer.retreat(c, giver)
+            given, taken = q_of(c, giver), q_of(c, taker)
+            if given is not None:
+                after = [r for r in c.retreat if r.ee == giver]
+                end = (tuple(after[-1].joints), np.asarray(after[-1].q)) if after else given
+                release.setdefault((giver, ws), end)
+                anywhere.setdefault((giver, ws), given)
+            if taken is not None:
+                take.setdefault((taker, ws), taken)
+                anywhere.setdefault((taker, ws), taken)
+        for a in o.arcs:
+            c = conv(o, a)
+            if c is None or a.kind == ArcKind.TRANSITION:
+                continue
+            ee = a.source.ee
+            goal = next(
+                (q for b in out_of.get(a.target, []) if (q := q_of(conv(o, b), ee)) is not None),
+                q_of(c, ee),
+            )
+            begin = next(
+                (q for b in into.get(a.source, []) if (q := q_of(conv(o, b), ee)) is not None),
+                anywhere.get((ee, a.source.workspace)),
+            )
+            if begin is None or goal is None or begin[0] != goal[0]:
+                continue
+            arcs[(o.name, a.source, a.target)] = timer.motion(
+                ee, begin[0], begin[1], goal[1], o.name
+            )
+    travel: dict[tuple[str, str, str], float] = {}
+    for e in domain.end_effectors:
+        if not e.movable:
+            continue
+        pairs = list(e.travel)
+        if scene.end_effectors[e.name].active:
+            pairs += sorted({(w, w) for (ee, w) in take if ee == e.name})
+        for wa, wb in pairs:
+            begin = release.get((e.name, wa), anywhere.get((e.name, wa)))
+            goal = take.get((e.name, wb), anywhere.get((e.name, wb)))
+            if begin is None or goal is None or begin[0] != goal[0]:
+                continue
+            travel[(e.name, wa, wb)] = timer.motion(e.name, begin[0], begin[1], goal[1])
+    return MotionDurations(
+        arcs,
+        travel,
+        fingerprint(scene, domain, seed),
+        timer.plannings,
+        time.perf_counter() - t0,
+        infeasible=frozenset(infeasible),
+    )
+
+
+def motion_durations(
+    scene: Scene,
+    domain: Domain,
+    *,
+    checker: KinematicChecker | None = None,
+    seed: int = 0,
+    cache: Path | str | None = None,
+) -> MotionDurations:
+    """:func:`compute_durations` once per scene: read from the cache file when its
+    fingerprint is stored there, else computed and stored.
+
+    Args:
+        scene, domain, checker, seed: As for :func:`compute_durations`.
+        cache: The SQLite file of the cache; :func:`~mhandling.io.database.cache_file` when
+            None.
+    """
+    key = fingerprint(scene, domain, seed)
+    path = Path(cache) if cache is not None else database.cache_file()
+    by_name = {(o.name, str(a.source), str(a.target)): a for o in domain.objects for a in o.arcs}
+    stored = _read(path, key)
+    if stored is not None:
+        arcs = {}
+        for (obj, s, t), d in stored.arcs.items():
+            a = by_name.get((obj, s, t))
+            if a is not None:
+                arcs[(obj, a.source, a.target)] = d
+        infeasible = frozenset(
+            (k[0], a.source, a.target) for k in stored.infeasible if (a := by_name.get(k))
+        )
+        return MotionDurations(
+            arcs, stored.travel, key, 0, stored.seconds, cached=True, infeasible=infeasible
+        )
+    out = compute_durations(scene, domain, checker=checker, seed=seed)
+    rows = database.StoredDurations(
+        {(o, str(s), str(t)): d for (o, s, t), d in out.arcs.items()},
+        dict(out.travel),
+        out.plannings,
+        out.seconds,
+        frozenset((o, str(s), str(t)) for o, s, t in out.infeasible),
+    )
+    _write(path, key, domain.scenario, rows)
+    return out
+
+
+def motion_domain(
+    scene: Scene,
+    domain: Domain,
+    *,
+    checker: KinematicChecker | None = None,
+    seed: int = 0,
+    cache: Path | str | None = None,
+    feasible: bool = False,
+) -> Domain:
+    """``domain`` with its motion durations (:func:`motion_durations`; ``feasible``: see
+    :meth:`MotionDurations.apply`)."""
+    durations = motion_durations(scene, domain, checker=checker, seed=seed, cache=cache)
+    return durations.apply(domain, feasible=feasible)
+
+
+def scenario_motion_domain(
+    scenario: Scenario, domain: Domain | None = None, *, feasible: bool = False
+) -> Domain:
+    """The domain of ``scenario`` (or ``domain``, its nominal domain) with its motion
+    durations, its scene built here (:func:`motion_domain`)."""
+    from mhandling.io.inputs import domain_of
+    from mhandling.sim.scene.builder import build_scene
+
+    nominal = domain if domain is not None else domain_of(scenario)
+    return motion_domain(build_scene(scenario), nominal, feasible=feasible)
+
+
+def _read(path: Path, key: str) -> database.StoredDurations | None:
+    if not path.exists():
+        return None
+    try:
+        con = sqlite3.connect(path)
+    except sqlite3.Error:
+        return None
+    try:
+        return database.read_motion_durations(con, key)
+    except sqlite3.DatabaseError:  # a damaged cache is recomputed
+        return None
+    finally:
+        con.close()
+
+
+def _write(path: Path, key: str, scenario: str, rows: database.StoredDurations) -> None:
+    """Store ``rows``; a cache that cannot be written is left alone (the durations are used
+    all the same)."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        con = sqlite3.connect(path)
+    except (OSError, sqlite3.Error):
+        return
+    try:
+        database.write_motion_durations(con, key, scenario, rows)
+    except sqlite3.DatabaseError:
+        pass
+    finally:
+        con.close()
