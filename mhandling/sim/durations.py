@@ -16,11 +16,12 @@ executor's planners (:func:`~mhandling.sim.motion.arm.plan_arm`,
 - the empty travel of a movable end-effector from workspace ``a`` to ``b``: from where it is
   after letting an object go in ``a`` (an arm: the end of its retreat) to its configuration
   taking one in ``b``; for an arm also from ``a`` to itself (the plan's nominal travel counts
-  0 there, the arm moves all the same).
+  0 there, the arm moves all the same). These configurations differ by object and grasp,
+  and travel has one duration per pair of workspaces: of all the pairs, the one whose
+  straight motion takes the median time is planned.
 
 An arc whose conversion fails keeps its nominal duration (the checker rejects it anyway); a
 motion that cannot be planned from the home keyframe is timed on the straight joint path.
-Travel configurations are those of the first object of the queue that has them.
 
 :func:`motion_domain` applies them, read from the cache when the scene's fingerprint
 (:func:`fingerprint`: the compiled scene's MJCF, the nominal domain and the motion limits) is
@@ -62,7 +63,7 @@ from mhandling.sim.scene.builder import Scene
 _Config = tuple[tuple[str, ...], np.ndarray]
 
 #: version of the rules above; part of the fingerprint, so that a change recomputes
-METHOD = 2
+METHOD = 3
 
 
 @dataclass
@@ -196,6 +197,26 @@ class MotionDurations:
         return domain.with_durations(self.arcs, self.travel, self.infeasible if feasible else ())
 
 
+def _listed(config: _Config | None) -> list[_Config]:
+    return [] if config is None else [config]
+
+
+def _typical(starts: list[_Config], goals: list[_Config]) -> tuple[_Config, _Config] | None:
+    """Of the (start, goal) pairs of the same joints, the one whose straight motion takes the
+    median time (the configurations differ by object and grasp; travel is one duration per
+    end-effector and pair of workspaces)."""
+    pairs = [(a, b) for a in starts for b in goals if a[0] == b[0]]
+    if not pairs:
+        return None
+
+    def straight(pair: tuple[_Config, _Config]) -> float:
+        (joints, q0), (_, q1) = pair
+        return paths.time_parameterize(JointPath(joints, np.vstack([q0, q1]))).duration
+
+    pairs.sort(key=straight)
+    return pairs[len(pairs) // 2]
+
+
 def fingerprint(scene: Scene, domain: Domain, seed: int = 0) -> str:
     """A hash of what the durations depend on: the compiled scene (its MJCF), the nominal
     domain (arcs, handling times), the motion limits, the planners' seed and :data:`METHOD`."""
@@ -249,8 +270,8 @@ def compute_durations(
         return tuple(cfg.joints), np.asarray(cfg.q, dtype=float)
 
     arcs: dict[tuple[str, State, State], float] = {}
-    release: dict[tuple[str, str], _Config] = {}  # where a giver is after letting go
-    take: dict[tuple[str, str], _Config] = {}  # where a taker takes
+    release: dict[tuple[str, str], list[_Config]] = {}  # where givers are after letting go
+    take: dict[tuple[str, str], list[_Config]] = {}  # where takers take
     anywhere: dict[tuple[str, str], _Config] = {}  # any configuration there, first found
     for o in domain.objects:
         into: dict[State, list[Arc]] = {}
@@ -269,10 +290,10 @@ def compute_durations(
             if given is not None:
                 after = [r for r in c.retreat if r.ee == giver]
                 end = (tuple(after[-1].joints), np.asarray(after[-1].q)) if after else given
-                release.setdefault((giver, ws), end)
+                release.setdefault((giver, ws), []).append(end)
                 anywhere.setdefault((giver, ws), given)
             if taken is not None:
-                take.setdefault((taker, ws), taken)
+                take.setdefault((taker, ws), []).append(taken)
                 anywhere.setdefault((taker, ws), taken)
         for a in o.arcs:
             c = conv(o, a)
@@ -300,11 +321,12 @@ def compute_durations(
         if scene.end_effectors[e.name].active:
             pairs += sorted({(w, w) for (ee, w) in take if ee == e.name})
         for wa, wb in pairs:
-            begin = release.get((e.name, wa), anywhere.get((e.name, wa)))
-            goal = take.get((e.name, wb), anywhere.get((e.name, wb)))
-            if begin is None or goal is None or begin[0] != goal[0]:
-                continue
-            travel[(e.name, wa, wb)] = timer.motion(e.name, begin[0], begin[1], goal[1])
+            starts = release.get((e.name, wa)) or _listed(anywhere.get((e.name, wa)))
+            goals = take.get((e.name, wb)) or _listed(anywhere.get((e.name, wb)))
+            pair = _typical(starts, goals)
+            if pair is not None:
+                begin, goal = pair
+                travel[(e.name, wa, wb)] = timer.motion(e.name, begin[0], begin[1], goal[1])
     return MotionDurations(
         arcs,
         travel,
