@@ -100,6 +100,9 @@ class Dispatch(Option):
 
     COMMANDS = "commands"  #: once every earlier command has started (the paper's rule)
     DEPENDENCIES = "dependencies"  #: once the earlier parts that share a robot or object have
+    #: each action once its plan predecessors are done: its end-effector's previous action,
+    #: its object's previous ones and, for a transfer, its partner in place (the default)
+    TIMELINE = "timeline"
 
 
 class MotionPlanner(Option):

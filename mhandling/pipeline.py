@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     from mhandling.io.scenario import Scenario
     from mhandling.planning.domain import Arc, Domain
     from mhandling.planning.planner import PlanStats
-    from mhandling.plans.plan import Plan
+    from mhandling.plans.plan import Plan, Step
     from mhandling.sim.execution.failures import FailureRule
     from mhandling.sim.execution.report import ExecutedAction, Interval, RunReport
     from mhandling.sim.grasp.checker import KinematicChecker
@@ -147,7 +147,8 @@ def run_scenario(
     height: int | None = None,
     seed: int = 0,
     failures: tuple[FailureRule, ...] = (),
-    dispatch: str = "commands",
+    dispatch: str = "timeline",
+    gantt: str | Path | None = None,
 ) -> dict[str, Any]:
     """Plan ``scenario`` with the kinematic check, execute it and return the run report.
 
@@ -160,8 +161,11 @@ def run_scenario(
         fps, width, height: Video settings (default those of :mod:`mhandling.sim.video`).
         seed: Seed of the motion planners and of the injected failures.
         failures: Failures to inject (each triggers replanning).
-        dispatch: How commands start: ``"commands"`` (the paper's rule) or
-            ``"dependencies"`` (see :class:`~mhandling.sim.execution.executor.Executor`).
+        dispatch: How actions start: ``"timeline"`` (once their plan predecessors are
+            done), ``"commands"`` (the paper's rule) or ``"dependencies"`` (see
+            :mod:`~mhandling.sim.execution.dispatch`).
+        gantt: Where to write a PNG of the plan above the executed timeline
+            (:func:`~mhandling.plans.gantt.run_gantt_chart`), or None.
 
     Returns:
         The run report as a JSON-ready dict of format :data:`RUN_FORMAT` (its fields are in
@@ -204,6 +208,7 @@ def run_scenario(
         seed=seed,
         failures=failures,
         dispatch=dispatch,
+        gantt=gantt,
     )
 
 
@@ -219,7 +224,8 @@ def execute_plan(
     height: int | None = None,
     seed: int = 0,
     failures: tuple[FailureRule, ...] = (),
-    dispatch: str = "commands",
+    dispatch: str = "timeline",
+    gantt: str | Path | None = None,
 ) -> dict[str, Any]:
     """The second half of :func:`run_scenario`, from the output of
     :func:`plan_with_kinematics`: execute the plan and return the run report (the arguments
@@ -265,6 +271,8 @@ def execute_plan(
             height=height or video_mod.HEIGHT,
         ) as rec:
             report = execute(rec)
+    if gantt is not None:
+        write_gantt(planned, report, gantt)
     out: dict[str, Any] = {
         "format": RUN_FORMAT,
         "scenario": scenario.name,
@@ -283,6 +291,7 @@ def execute_plan(
                 "orientation_error": _num(r.orientation_error),
                 "delivered_at": None if r.delivered_at is None else _num(r.delivered_at),
                 "failure": r.failure,
+                "steps": _arc_rows(plan.object(name).steps, report.arcs.get(name, ())),
             }
             for name, r in report.objects.items()
         },
@@ -326,10 +335,36 @@ def execute_plan(
         "steps": report.steps,
         "dt": DT,
         "video": None if video is None else str(video),
+        "gantt": None if gantt is None else str(gantt),
         "physics": None if world is None else {k: _num(v) for k, v in world.summary().items()},
         "plan": plan.to_json(),
     }
     return out
+
+
+def write_gantt(planned: KinematicPlan, report: RunReport, path: str | Path) -> None:
+    """Write the plan above the executed timeline of a run to ``path`` (PNG): per object,
+    its executed arcs (:attr:`~mhandling.sim.execution.report.RunReport.arcs`) as a plan.
+
+    Raises:
+        PlanningError: ``path`` cannot be written.
+    """
+    from dataclasses import replace
+
+    from mhandling.plans.gantt import run_gantt_chart
+    from mhandling.plans.plan import ObjectPlan, Status
+
+    plan = planned.plan
+    runs = tuple(
+        ObjectPlan(op.name, Status.PLANNED, report.arcs.get(op.name, ())) for op in plan.planned
+    )
+    executed = replace(plan, objects=runs, commands=())
+    try:
+        run_gantt_chart(
+            plan, executed, planned.domain, path, executed_makespan=report.executed_makespan
+        )
+    except OSError as exc:
+        raise PlanningError(f"{path}: cannot write ({exc.strerror})") from None
 
 
 def _num(v: float) -> float | None:
@@ -339,6 +374,35 @@ def _num(v: float) -> float | None:
 
 def _intervals(holds: tuple[Interval, ...]) -> list[dict[str, Any]]:
     return [{"object": o, "start": _num(s), "end": _num(e)} for o, s, e in holds]
+
+
+def _arc_rows(planned: Sequence[Step], executed: Sequence[Step]) -> list[dict[str, Any]]:
+    """Per arc of an object, its planned and executed ``start``, ``end`` and ``duration``
+    [s]: the planned steps in order, each with the first executed arc of the same states not
+    matched yet (null when none), then the executed arcs that no planned step matches (of
+    replans; planned null)."""
+
+    def times(s: Step | None, kind: str) -> dict[str, float | None]:
+        if s is None:
+            return {f"{kind}_start": None, f"{kind}_end": None, f"{kind}_duration": None}
+        return {
+            f"{kind}_start": _num(s.start),
+            f"{kind}_end": _num(s.end),
+            f"{kind}_duration": _num(s.end - s.start),
+        }
+
+    def row(s: Step, plan: Step | None, done: Step | None) -> dict[str, Any]:
+        out: dict[str, Any] = {"from": s.source.to_json(), "to": s.target.to_json()}
+        return out | times(plan, "planned") | times(done, "executed")
+
+    left = list(executed)
+    rows = []
+    for p in planned:
+        done = next((e for e in left if e.key == p.key), None)
+        if done is not None:
+            left.remove(done)
+        rows.append(row(p, p, done))
+    return rows + [row(e, None, e) for e in left]
 
 
 def _action(x: ExecutedAction) -> dict[str, Any]:
@@ -371,7 +435,7 @@ def load_run(
     mode: str,
     *,
     failures: tuple[FailureRule, ...] = (),
-    dispatch: str = "commands",
+    dispatch: str = "timeline",
     outputs: tuple[Path | None, ...] = (),
 ) -> RunInput:
     """Check what ``mhandling run`` was given before a long run: the mode and the dispatch,

@@ -1,7 +1,7 @@
 """Benchmarks of whole runs (``mhandling bench motion``, ``mhandling bench dispatch``).
 
 :func:`bench_runs` times planning and execution of scenarios in both modes; :func:`bench_dispatch`
-compares the executed makespans of the two ways of starting commands. Both plan once with the
+compares the executed makespans of the ways of starting commands. Both plan once with the
 kinematic check, execute with :mod:`mhandling.pipeline`, print a rich table and return its rows.
 See docs/benchmarks.md.
 """
@@ -101,11 +101,11 @@ def bench_dispatch(
     seed: int = 0,
     console: Console | None = None,
 ) -> list[dict[str, Any]]:
-    """Executed makespans of the two ways of starting commands: per scenario, plan once with
-    the kinematic check, execute the plan with ``dispatch="commands"`` (the paper's rule) and
-    with ``"dependencies"``; print :func:`dispatch_table` and return its rows (``scenario``,
-    ``planned`` [s], and per dispatch its ``executed`` makespan [s], ``delivered`` count and
-    ``collisions``)."""
+    """Executed makespans of the ways of starting commands: per scenario, plan once with
+    the kinematic check, execute the plan with each :class:`~mhandling.options.Dispatch`
+    (``"commands"``, the paper's rule; ``"dependencies"``; ``"timeline"``, the default); print
+    :func:`dispatch_table` and return its rows (``scenario``, ``planned`` [s], and per dispatch
+    its ``executed`` makespan [s], ``delivered`` count and ``collisions``)."""
     from mhandling.sim.render import ensure_gl
 
     check_mode(mode)
@@ -128,23 +128,27 @@ def bench_dispatch(
 
 
 def dispatch_table(rows: list[dict[str, Any]], mode: str) -> Table:
-    """The rows of :func:`bench_dispatch` in ``mode`` as a rich table (makespans in seconds;
-    the ratio is dependencies over commands)."""
-
+    """The rows of :func:`bench_dispatch` in ``mode`` as a rich table (makespans in seconds),
+    a column per dispatch the rows hold, then the ratio of each other dispatch's executed
+    makespan over that of ``commands``."""
+    shown = [d for d in Dispatch if rows and all(d in r for r in rows)]
+    others = [d for d in shown if d != Dispatch.COMMANDS and Dispatch.COMMANDS in shown]
     table = Table(title=f"Executed makespan \\[s] by dispatch ({mode} mode)")
     table.add_column("scenario", no_wrap=True)
     table.add_column("planned", justify="right")
-    for dispatch in Dispatch:
+    for dispatch in shown:
         table.add_column(dispatch, justify="right")
-    table.add_column("ratio", justify="right")
+    for dispatch in others:
+        table.add_column("ratio" if len(others) == 1 else f"{dispatch}/commands", justify="right")
     for r in rows:
         cells = [r["scenario"], f"{r['planned']:.1f}"]
-        for dispatch in Dispatch:
+        for dispatch in shown:
             d = r[dispatch]
             extra = "" if d["delivered"] == d["objects"] else f" ({d['delivered']}/{d['objects']})"
             extra += f" [red]{d['collisions']} coll.[/red]" if d["collisions"] else ""
             cells.append(f"{d['executed']:.1f}{extra}")
-        a, b = (r[d]["executed"] for d in Dispatch)
-        cells.append(f"{b / a:.2f}" if a > 0 else "-")
+        base = r.get(Dispatch.COMMANDS, {}).get("executed", 0.0)
+        for dispatch in others:
+            cells.append(f"{r[dispatch]['executed'] / base:.2f}" if base > 0 else "-")
         table.add_row(*cells)
     return table

@@ -102,13 +102,20 @@ def run(
     dispatch: Annotated[
         str,
         typer.Option(
-            help="commands (the paper's rule: a command starts once the earlier ones have) or "
+            help="timeline (default: each action once its plan predecessors are done), "
+            "commands (the paper's rule: a command starts once the earlier ones have) or "
             "dependencies (independent hand-overs of a command start on their own)."
         ),
-    ] = "commands",
+    ] = "timeline",
     frames: Annotated[
         Path | None,
         typer.Option("--frames", help="With --video: also write six frames of it as one PNG."),
+    ] = None,
+    gantt: Annotated[
+        Path | None,
+        typer.Option(
+            "--gantt", help="Where to write a PNG of the plan above the executed timeline."
+        ),
     ] = None,
 ) -> None:
     """Plan with the kinematic check, execute the plan in MuJoCo (replanning after failed
@@ -123,7 +130,15 @@ def run(
     if frames is not None and video is None:
         raise PlanningError("--frames needs --video (the frames are taken from the video)")
     status = run_command(
-        input, mode, video, json_out, console, failures=failures, seed=seed, dispatch=dispatch
+        input,
+        mode,
+        video,
+        json_out,
+        console,
+        failures=failures,
+        seed=seed,
+        dispatch=dispatch,
+        gantt=gantt,
     )
     if frames is not None and video is not None:
         from mhandling.sim.video import frame_sheet
@@ -143,11 +158,13 @@ def run_command(
     *,
     failures: tuple[FailureRule, ...] = (),
     seed: int = 0,
-    dispatch: str = "commands",
+    dispatch: str = "timeline",
+    gantt: Path | None = None,
 ) -> int:
     """``mhandling run``: plan and execute INPUT (:mod:`mhandling.pipeline`), print progress
-    and a summary (with the first :data:`LISTED` collisions), write the JSON report and the
-    video. Returns 0 when every object is delivered without a collision, 1 otherwise.
+    and a summary (with the first :data:`LISTED` collisions), write the JSON report, the
+    video and the Gantt chart of plan and run. Returns 0 when every object is delivered
+    without a collision, 1 otherwise.
 
     Raises:
         MhandlingError: Bad input (a failure rule that can never fire among it), an unknown or
@@ -161,7 +178,7 @@ def run_command(
     from mhandling import pipeline
 
     run = pipeline.load_run(
-        input, mode, failures=failures, dispatch=dispatch, outputs=(video, json_out)
+        input, mode, failures=failures, dispatch=dispatch, outputs=(video, json_out, gantt)
     )
     scenario = run.scenario
     started = time.perf_counter()
@@ -205,6 +222,7 @@ def run_command(
             failures=failures,
             seed=seed,
             dispatch=dispatch,
+            gantt=gantt,
         )
         bar.update(task, completed=total, description="done")
     seconds = time.perf_counter() - started
@@ -243,6 +261,8 @@ def run_command(
         console.print(f"and {len(collisions) - LISTED} more collision(s)", highlight=False)
     if video is not None:
         console.print(f"video -> {video}", highlight=False)
+    if gantt is not None:
+        console.print(f"gantt chart -> {gantt}", highlight=False)
     if json_out is not None:
         pipeline.write_report(report, json_out)
         console.print(f"report -> {json_out}", highlight=False)

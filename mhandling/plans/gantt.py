@@ -1,10 +1,13 @@
 """Gantt charts of plans (``mhandling gantt``): :func:`gantt_chart` draws one row per
 end-effector, with the holds of rule V2 as bars in each object's colour and the empty travel
-before each hold as hatched bars. Times in seconds. See docs/planners.md#merged-commands.
+before each hold as hatched bars; :func:`run_gantt_chart` draws a plan above its execution
+(``mhandling run --gantt``) with the same rows. Times in seconds.
+See docs/planners.md#merged-commands.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -96,6 +99,85 @@ def gantt_chart(plan: Plan, domain: Domain, path: str | Path, *, title: str | No
     names = [op.name for op in plan.objects]
     colour = dict(zip(names, _palette(len(names)), strict=True))
     skipped = {op.name for op in plan.skipped}
+    rows = _rows(plan, domain)
+    fig = _figure(rows[-1].top + rows[-1].height if rows else 0.0)
+    ax = fig.add_subplot()
+    _draw(ax, plan, domain, rows, colour, _horizon(plan, domain), makespan)
+    ax.set_xlabel("time [s]")
+    head = title or f"{plan.scenario}: planner {plan.planner}, makespan {makespan:.1f} s"
+    n_skip = len(skipped)
+    ax.set_title(
+        f"{head}\n{len(names)} objects, {len(names) - n_skip} planned, {n_skip} skipped",
+        fontsize=10,
+    )
+    _legends(fig, names, colour, skipped)
+    fig.savefig(path, dpi=DPI, format="png")
+
+
+def run_gantt_chart(
+    plan: Plan,
+    executed: Plan,
+    domain: Domain,
+    path: str | Path,
+    *,
+    executed_makespan: float,
+    title: str | None = None,
+) -> None:
+    """Draw a plan above its execution, both as Gantt charts on one time axis, and write
+    them to ``path`` (PNG, 150 dpi); the title gives the executed/planned makespan ratio. The
+    execution's empty travel is not drawn (its bars would be the plan's travel times).
+
+    Args:
+        plan: The plan.
+        executed: The run as a plan: per object, its arcs with their executed times.
+        domain: The domain of both.
+        path: The PNG file to write.
+        executed_makespan: The run's makespan [s] (its last action's end).
+        title: First line of the title; the scenario and the makespans by default.
+    """
+    names = [op.name for op in plan.objects]
+    colour = dict(zip(names, _palette(len(names)), strict=True))
+    skipped = {op.name for op in plan.skipped}
+    rows = [_rows(plan, domain), _rows(executed, domain)]
+    tops = [r[-1].top + r[-1].height if r else 1.0 for r in rows]
+    horizon = max(_horizon(plan, domain), executed_makespan, 1.0)
+    fig = _figure(sum(tops) + 1.5)
+    axes = fig.subplots(2, 1, sharex=True, height_ratios=tops)
+    spans = (plan.makespan, executed_makespan)
+    panels = zip(axes, (plan, executed), rows, spans, ("planned", "executed"), strict=True)
+    for ax, p, r, span, what in panels:
+        _draw(ax, p, domain, r, colour, horizon, span, travel_bars=p is plan)
+        ax.set_title(f"{what}: makespan {span:.1f} s", fontsize=9, loc="left")
+    axes[1].set_xlabel("time [s]")
+    ratio = executed_makespan / plan.makespan if plan.makespan > 0 else math.inf
+    head = title or (
+        f"{plan.scenario}: executed {executed_makespan:.1f} s / planned "
+        f"{plan.makespan:.1f} s = {ratio:.2f}"
+    )
+    fig.suptitle(head, fontsize=10)
+    _legends(fig, names, colour, skipped)
+    fig.savefig(path, dpi=DPI, format="png")
+
+
+def _horizon(plan: Plan, domain: Domain) -> float:
+    """The time [s] a chart of ``plan`` spans: its makespan (the latest release without one),
+    at least 1 s."""
+    releases = (o.release for o in domain.objects)
+    makespan = plan.makespan
+    return max(makespan if makespan > 0 else max(releases, default=0.0), 1.0)
+
+
+def _figure(top: float) -> Figure:
+    """A figure for rows of ``top`` row units in all."""
+    fig = Figure(
+        figsize=(WIDTH, min(16.0, max(4.0, 2.4 + 0.42 * top))), dpi=DPI, layout="constrained"
+    )
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _rows(plan: Plan, domain: Domain) -> list[_Row]:
+    """One row per end-effector of ``domain``, with the holds ``plan`` puts on it in lanes."""
     holds: dict[str, list[Hold]] = {e.name: [] for e in domain.end_effectors}
     known = {o.name: o.initial.ee for o in domain.objects}
     for op in plan.objects:  # objects and end-effectors unknown to the domain are left out
@@ -108,9 +190,6 @@ def gantt_chart(plan: Plan, domain: Domain, path: str | Path, *, title: str | No
         else:  # a skipped object stays where it is
             skip = Hold(initial, op.name, 0.0, INF, None, None, initial=True)
             holds.get(initial, []).append(skip)
-    releases = (o.release for o in domain.objects)
-    horizon = max(makespan if makespan > 0 else max(releases, default=0.0), 1.0)
-
     rows: list[_Row] = []
     top = 0.0
     for e in domain.end_effectors:
@@ -119,13 +198,25 @@ def gantt_chart(plan: Plan, domain: Domain, path: str | Path, *, title: str | No
         height = 1.0 if lanes == 1 else min(3.0, 1.0 + 0.12 * (lanes - 1))
         rows.append(_Row(e.name, top, height, lanes, placed))
         top += height
-    row_of = {r.ee: r for r in rows}
+    return rows
 
-    fig = Figure(
-        figsize=(WIDTH, min(16.0, max(4.0, 2.4 + 0.42 * top))), dpi=DPI, layout="constrained"
-    )
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
+
+def _draw(
+    ax: Axes,
+    plan: Plan,
+    domain: Domain,
+    rows: list[_Row],
+    colour: dict[str, Rgb],
+    horizon: float,
+    makespan: float,
+    *,
+    travel_bars: bool = True,
+) -> None:
+    """Draw ``plan``'s ``rows`` on ``ax`` up to ``horizon`` [s], ``makespan`` [s] marked, with
+    the planned empty travel before each hold (``travel_bars``)."""
+    skipped = {op.name for op in plan.skipped}
+    row_of = {r.ee: r for r in rows}
+    top = rows[-1].top + rows[-1].height if rows else 1.0
     pale, arrows = _Layer(2), _Layer(3)
     travel = _Layer(2, hatch="////", edge=TRAVEL_GREY)
     for i, row in enumerate(rows):
@@ -155,7 +246,7 @@ def gantt_chart(plan: Plan, domain: Domain, path: str | Path, *, title: str | No
                 tip = 0.012 * horizon
                 arrows.add(Polygon([(end, y), (end + tip, y + height / 2), (end, y + height)]), c)
         e = domain.ee(row.ee)
-        if e.movable and e.capacity == 1:
+        if travel_bars and e.movable and e.capacity == 1:
             _add_travel(travel, domain, row)
 
     moves, transfers = _Layer(4), _Layer(4)
@@ -178,17 +269,8 @@ def gantt_chart(plan: Plan, domain: Domain, path: str | Path, *, title: str | No
     ax.set_yticks([r.top + r.height / 2 for r in rows])
     ax.set_yticklabels([_row_label(domain, r.ee) for r in rows], fontsize=8)
     ax.tick_params(axis="y", length=0)
-    ax.set_xlabel("time [s]")
     ax.grid(axis="x", color="0.85", lw=0.6)
     ax.set_axisbelow(True)
-    head = title or f"{plan.scenario}: planner {plan.planner}, makespan {makespan:.1f} s"
-    n_skip = len(skipped)
-    ax.set_title(
-        f"{head}\n{len(names)} objects, {len(names) - n_skip} planned, {n_skip} skipped",
-        fontsize=10,
-    )
-    _legends(fig, names, colour, skipped)
-    fig.savefig(path, dpi=DPI, format="png")
 
 
 def _palette(n: int) -> list[Rgb]:

@@ -90,10 +90,13 @@ class Executor:
         failures: Failure rules to inject.
         replan: Replan after a failed motion (plans executed with :meth:`execute` only).
         planner: The time-varying planner used to replan.
-        dispatch: ``"commands"`` (the paper's rule: a command starts once every earlier one
-            has started) or ``"dependencies"`` (each command is split into its independent
-            parts, hand-overs that share no end-effector and no object, and a part waits only
-            for the earlier parts that share one with it; see :class:`~mhandling.options.Dispatch`).
+        dispatch: ``"timeline"`` (each action starts once its plan predecessors are done:
+            its end-effector's previous action, its object's previous ones, its transfer
+            partner in place), ``"commands"`` (the paper's rule: a command starts once every
+            earlier one has started) or ``"dependencies"`` (each command is split into its
+            independent parts, hand-overs that share no end-effector and no object, and a part
+            waits only for the earlier parts that share one with it); see
+            :mod:`~mhandling.sim.execution.dispatch`.
         checker: The kinematic checker of the scene, used to replan and to convert steps (its
             cache holds the conversions of planning; default: a new one to replan, steps
             converted without a cache).
@@ -117,7 +120,7 @@ class Executor:
         failures: Iterable[FailureRule] = (),
         replan: bool = True,
         planner: str = "sipp",
-        dispatch: str = "commands",
+        dispatch: str = "timeline",
         checker: KinematicChecker | None = None,
         progress: Callable[[float, str], None] | None = None,
         on_step: Callable[[float, mujoco.MjData], None] | None = None,
@@ -131,7 +134,8 @@ class Executor:
             world if world is not None else KinematicWorld(scene, scene.data_at_home())
         )
         self.planner = planner
-        self.dispatcher = Dispatcher(dispatch, scene.end_effectors)
+        arms = {e for e, info in scene.end_effectors.items() if info.active}
+        self.dispatcher = Dispatcher(dispatch, scene.end_effectors, arms)
         self.progress = progress
         self.on_step = on_step
         self.domain = domain if domain is not None else domain_of(scene.scenario)
@@ -447,14 +451,13 @@ class Executor:
         if other is not None and other.action.type is ActionType.MOVE and other.traj is not None:
             return True
         # the partner has yet to bring the object in (its move waits): so does the arm
+        if self.scene.end_effectors[partner].active:
+            return False
         queued = self.queues.get(partner)
         head = queued[0].action if queued else None
-        return (
-            head is not None
-            and head.type is ActionType.MOVE
-            and head.object == a.object
-            and not self.scene.end_effectors[partner].active
-        )
+        if head is not None and head.type is ActionType.MOVE and head.object == a.object:
+            return True
+        return self.dispatcher.brings(partner, a.object, k)  # timeline: not dispatched yet
 
     def _start(self, item: Queued) -> Task | None:
         """Start ``item`` now; None when it is a move whose goal is taken by something that
@@ -535,10 +538,12 @@ class Executor:
                 return
             step = steps[k]
             if not step.is_transition:  # a displacement of its own
+                self.record.arc(a.object, replace(step, start=task.start, end=task.end))
                 self._complete(a.object, k, task.end, task.direct)
             elif k > 0:  # the approach with the object: the displacement before it is done
                 before = steps[k - 1]
                 if not before.is_transition and before.target.workspace == a.workspace:
+                    self.record.arc(a.object, replace(before, start=task.start, end=task.end))
                     self.state[a.object] = before.target
                     self.progress_k[a.object] = max(self.progress_k[a.object], k)
             return
@@ -564,6 +569,7 @@ class Executor:
             self.world.attach(a.object, taker, pose or self.world.object_pose(a.object))
         start = min(self.where.transfer_times[key])
         self.executed.setdefault(a.object, []).append(replace(step, start=start, end=end))
+        self.record.arc(a.object, replace(step, start=start, end=end))
         self._complete(a.object, k, end, task.direct)
 
     def _complete(self, obj: str, k: int, end: float, direct: bool) -> None:

@@ -163,6 +163,9 @@ class RunReport:
         replans: The replannings, in time order.
         actions: Every action started or skipped, in the order it started.
         mode: The world's mode (``kinematic`` or ``physics``).
+        arcs: Per object, the arcs of its paths as executed, in the order they ended: a
+            transfer from its first action's start until the object changed holder, a
+            displacement as the move that carried it.
     """
 
     executed_makespan: float
@@ -179,6 +182,7 @@ class RunReport:
     replans: tuple[Replan, ...] = ()
     actions: tuple[ExecutedAction, ...] = ()
     mode: str = "kinematic"
+    arcs: dict[str, tuple[Step, ...]] = field(default_factory=dict)
 
 
 @dataclass
@@ -190,12 +194,19 @@ class Record:
         collisions: Per colliding geom pair, its line (first time, geoms, depth).
         executed: Per object, its steps as executed.
         last_end: Per object, when its last action ended [s].
+        arcs: Per object, its arcs as executed, transfers and displacements, in the order
+            they ended (:attr:`RunReport.arcs`).
     """
 
     actions: list[ExecutedAction] = field(default_factory=list)
     collisions: dict[tuple[str, str], str] = field(default_factory=dict)
     executed: dict[str, list[Step]] = field(default_factory=dict)
     last_end: dict[str, float] = field(default_factory=dict)
+    arcs: dict[str, list[Step]] = field(default_factory=dict)
+
+    def arc(self, obj: str, step: Step) -> None:
+        """Arc ``step`` of ``obj`` was executed (its executed start and end [s])."""
+        self.arcs.setdefault(obj, []).append(step)
 
     def report(
         self,
@@ -251,4 +262,5 @@ class Record:
             replans=tuple(replans),
             actions=tuple(self.actions),
             mode=world.mode,
+            arcs={n: tuple(self.arcs.get(n, ())) for n in names},
         )

@@ -41,11 +41,12 @@ class Task:
 class Queued:
     """An action waiting for its end-effector: ``direct`` when it is part of a step started
     with :meth:`~mhandling.sim.execution.executor.Executor.start_step`, ``group`` the command
-    it was dispatched with."""
+    it was dispatched with, ``uid`` its number in a timeline dispatch (-1: none)."""
 
     action: Action
     direct: bool = False
     group: int = -1
+    uid: int = -1
 
     @property
     def k(self) -> int:
