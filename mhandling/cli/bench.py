@@ -56,7 +56,8 @@ def bench_dispatch_cmd(
     mode: Annotated[str, typer.Option(help="kinematic or physics.")] = "kinematic",
     seed: Annotated[int, typer.Option()] = 0,
 ) -> None:
-    """Executed makespans when commands start by the paper's rule and by dependencies."""
+    """Executed makespans when actions start by the timeline (the default), by the paper's
+    command rule and by dependencies."""
     from mhandling.bench.runs import bench_dispatch
     from mhandling.io.resources import bundled_scenarios
 

@@ -152,7 +152,8 @@ class Motions:
                     try:
                         t = max(t, self.ex.traffic.give_way(other, a, q1, view, exclude, t))
                     except MotionError as parking:  # no parking pose for now: wait, retry
-                        raise e from parking
+                        why = f"{e.cause}, and {parking}"
+                        raise MotionError(a.ee, why, e.contacts) from None
                 path = plan_base(self.ex.scene, view, a.ee, q1, seed=self.ex.seed, exclude=exclude)
             order = [path.joints.index(j) for j in joints]
             path = JointPath(joints, path.waypoints[:, order])
