@@ -57,6 +57,19 @@ def test_dispatch_table_ratio_is_dependencies_over_commands() -> None:
     assert _cells(text, "s") == ["s", "40.0", "50.0", "40.0 (1/2) 3 coll.", "0.80"]
 
 
+def test_dispatch_table_gives_each_rule_over_the_paper_s() -> None:
+    row = {
+        "scenario": "s",
+        "planned": 20.0,
+        "commands": {"executed": 50.0, "delivered": 2, "objects": 2, "collisions": 0},
+        "dependencies": {"executed": 45.0, "delivered": 2, "objects": 2, "collisions": 0},
+        "timeline": {"executed": 40.0, "delivered": 2, "objects": 2, "collisions": 0},
+    }
+    text = _text(dispatch_table([row], "kinematic"))
+    assert "dependencies/commands" in text and "timeline/commands" in text
+    assert _cells(text, "s") == ["s", "20.0", "50.0", "45.0", "40.0", "0.90", "0.80"]
+
+
 def test_env_table_shows_missing_kinematic_figures_as_a_dash() -> None:
     rows = [EnvBench("mhandling/X-v0", 20_000.0, 10_000.0, 12.5, None, "no scene")]
     assert _cells(_text(env_table(rows)), "X-v0") == [

@@ -75,6 +75,9 @@ class Node:
         return self.item.action.ee
 
 
+MOVE = ActionType.MOVE
+
+
 def _phase(q: Queued) -> tuple[int, int]:
     """Where an action stands in its object's handling: its step, then moves before
     transfers."""
@@ -90,7 +93,8 @@ def timeline_nodes(
 ) -> list[Node]:
     """The actions of ``commands`` (on ``objects`` only, when given) with their plan
     predecessors, numbered from ``uid`` in the order of the end-effectors' queues (the
-    commands in order; within one, an end-effector's releases before its empty moves). The
+    commands in order; within one, an end-effector's releases before its empty moves, and an
+    object's steps in order). The
     actions of the ``i``-th command get group ``group + i``.
 
     An action depends on (its end-effector's previous action is its queue's):
@@ -110,7 +114,9 @@ def timeline_nodes(
     items: list[Queued] = []
     for i, c in enumerate(commands):
         mine = [a for a in c.actions if objects is None or a.object in objects]
-        for a in sorted(mine, key=moves_empty):
+        # releases before empty moves, and an object's steps in order (a command may hold
+        # an end-effector's transfer of one step and its approach of the next)
+        for a in sorted(mine, key=lambda a: (moves_empty(a), a.step or 0, a.type is not MOVE)):
             items.append(Queued(a, group=group + i, uid=uid + len(items)))
     by_object: dict[str, list[Queued]] = {}
     by_ws: dict[str, list[Queued]] = {}

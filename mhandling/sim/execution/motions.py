@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mhandling.options import Dispatch
 from mhandling.plans.plan import Action, Step
 from mhandling.sim.execution.tasks import Task
 from mhandling.sim.execution.traffic import base_joints
@@ -151,7 +152,11 @@ class Motions:
                 for other in idle:
                     try:
                         t = max(t, self.ex.traffic.give_way(other, a, q1, view, exclude, t))
-                    except MotionError as parking:  # no parking pose for now: wait, retry
+                    except MotionError as parking:
+                        if self.ex.dispatch != Dispatch.TIMELINE:
+                            raise
+                        # no parking pose for now (an arm over the idle robot, say): the move
+                        # waits and tries again, as for any goal taken by a robot
                         why = f"{e.cause}, and {parking}"
                         raise MotionError(a.ee, why, e.contacts) from None
                 path = plan_base(self.ex.scene, view, a.ee, q1, seed=self.ex.seed, exclude=exclude)
