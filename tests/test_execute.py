@@ -51,9 +51,12 @@ def test_a_motion_failure_ends_the_objects_handling(monkeypatch: pytest.MonkeyPa
     # alone in the queue, object1 is sent by M1 to the right exchange area, where M2 stays
     # parked at its home; with no room searched for M2 to give way, the base motion cannot be
     # planned and, with replanning off, the object's handling ends there
+    # (by the paper's command rule: the timeline dispatch waits 120 s for a parking pose first)
     monkeypatch.setattr(traffic, "PARK_RANGE", 0.05)
     sc = _scenario()
-    report = _run(dataclasses.replace(sc, objects=sc.objects[:1]), replan=False)
+    report = _run(
+        dataclasses.replace(sc, objects=sc.objects[:1]), replan=False, dispatch="commands"
+    )
     assert report.delivered == ()
     assert report.undelivered == ("object1",)
     assert report.parking == ()

@@ -127,7 +127,8 @@ def test_run_command_prints_a_summary_and_writes_the_report(tmp_path: Path) -> N
 def test_run_command_exits_1_when_an_object_is_not_delivered(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    # as in test_execute: with no room to give way, object1's base motion fails
+    # as in test_execute: with no room to give way, object1's base motion fails (by the paper's
+    # command rule: the timeline dispatch waits 120 s for a parking pose first)
     monkeypatch.setattr(traffic, "PARK_RANGE", 0.05)
     path = tmp_path / "one.yaml"
     data = yaml.safe_load(bundled_scenarios()["two_arms_two_mobiles"].read_text())
@@ -135,7 +136,8 @@ def test_run_command_exits_1_when_an_object_is_not_delivered(
     path.write_text(yaml.safe_dump(data))
     out = tmp_path / "report.json"
     buf = io.StringIO()
-    assert run_command(str(path), "kinematic", None, out, Console(file=buf, width=160)) == 1
+    console = Console(file=buf, width=160)
+    assert run_command(str(path), "kinematic", None, out, console, dispatch="commands") == 1
     report = json.loads(out.read_text())
     assert report["delivered"] == [] and report["undelivered"] == ["object1"]
     assert report["objects"]["object1"]["delivered_at"] is None

@@ -622,6 +622,7 @@ def execute_kinematic(
     replan: bool = True,
     progress: Callable[[float, str], None] | None = None,
     on_step: Callable[[float, mujoco.MjData], None] | None = None,
+    dispatch: str = "timeline",
 ) -> RunReport:
     """Execute ``plan``'s commands kinematically in ``scene`` (see docs/execution.md).
 
@@ -634,6 +635,7 @@ def execute_kinematic(
         replan: Replan after a failed motion (else the object's handling ends there).
         progress: Called as ``progress(t, text)`` when an action starts or fails.
         on_step: Called as ``on_step(t, data)`` at ``t = 0`` and after every control step.
+        dispatch: How actions start (:class:`~mhandling.options.Dispatch`).
 
     Returns:
         The :class:`RunReport`; an object that could not be delivered is listed undelivered
@@ -647,5 +649,6 @@ def execute_kinematic(
         replan=replan,
         progress=progress,
         on_step=on_step,
+        dispatch=dispatch,
     )
     return ex.execute(plan)
