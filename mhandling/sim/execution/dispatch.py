@@ -10,7 +10,8 @@ each end-effector runs its queue in order. Three rules (:class:`~mhandling.optio
 - ``"timeline"`` (the default): each action is dispatched on its own once what it depends on
   in the plan is done (:func:`timeline_nodes`): the previous action of its end-effector (in
   the order of the commands), the actions of its object that the plan ends before it starts
-  (earlier steps; the approaches of its own step for a transfer), and, for a grasp or
+  (earlier steps; the approaches of its own step for a transfer), the plan's earlier users of
+  its workspace, an arm giver in place before an arm taker approaches, and, for a grasp or
   ungrasp, its transfer partner in place (the two halves are dispatched together). No action
   waits for an unrelated command, nor for the other end-effectors of its command.
 
