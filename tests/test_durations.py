@@ -12,6 +12,7 @@ from typing import Any
 import mujoco
 import pytest
 
+from mhandling.io.database import read_motion_durations
 from mhandling.io.inputs import domain_of
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import Scenario, load_scenario
@@ -181,3 +182,19 @@ def test_environments_take_the_durations_keyword() -> None:
     assert abstract_nominal == pytest.approx(18.5)
     assert abs(kin - abstract_motion) < 0.6 * abs(kin - abstract_nominal)
     assert abstract_motion <= kin
+
+
+@pytest.mark.parametrize("name", sorted(bundled_scenarios()))
+def test_the_bundled_scenarios_durations_ship_precomputed(name: str) -> None:
+    """A fresh install reads every bundled scenario's motion durations from envs/ instead of
+    planning them (minutes for assembly_chain); a changed scene or model must be stored
+    again with scripts/bundled_durations.py."""
+    sc = load_scenario(bundled_scenarios()[name])
+    key = fingerprint(build_scene(sc), domain_of(sc))
+    con = sqlite3.connect(durations_mod.bundled_cache())
+    try:
+        stored = read_motion_durations(con, key)
+    finally:
+        con.close()
+    assert stored is not None, f"{name}: run scripts/bundled_durations.py {name}"
+    assert stored.arcs

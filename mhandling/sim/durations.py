@@ -26,8 +26,8 @@ motion that cannot be planned from the home keyframe is timed on the straight jo
 :func:`motion_domain` applies them, read from the cache when the scene's fingerprint
 (:func:`fingerprint`: the compiled scene's MJCF, the nominal domain and the motion limits) is
 stored there (:mod:`mhandling.io.database`, tables ``motion_sets`` and ``motion_durations``;
-the cache file :func:`~mhandling.io.database.cache_file` for scenario files). Times in
-seconds.
+the cache file :func:`~mhandling.io.database.cache_file` for scenario files; the bundled
+scenarios' durations also ship precomputed, :func:`bundled_cache`). Times in seconds.
 """
 
 from __future__ import annotations
@@ -45,6 +45,7 @@ import mujoco
 import numpy as np
 
 from mhandling.io import database
+from mhandling.io.resources import data_dir
 from mhandling.io.scenario import Scenario
 from mhandling.planning.domain import Arc, ArcKind, Domain, ObjectSpec, State
 from mhandling.plans.plan import Step
@@ -61,6 +62,9 @@ from mhandling.sim.scene.builder import Scene
 
 #: an end-effector's joints and their values
 _Config = tuple[tuple[str, ...], np.ndarray]
+
+#: the file of :func:`bundled_cache`
+BUNDLED_CACHE = "motion_durations.db"
 
 #: version of the rules above; part of the fingerprint, so that a change recomputes
 METHOD = 3
@@ -350,13 +354,16 @@ def motion_durations(
 
     Args:
         scene, domain, checker, seed: As for :func:`compute_durations`.
-        cache: The SQLite file of the cache; :func:`~mhandling.io.database.cache_file` when
-            None.
+        cache: The SQLite file of the cache; when None,
+            :func:`~mhandling.io.database.cache_file`, and then :func:`bundled_cache` (read
+            only).
     """
     key = fingerprint(scene, domain, seed)
     path = Path(cache) if cache is not None else database.cache_file()
     by_name = {(o.name, str(a.source), str(a.target)): a for o in domain.objects for a in o.arcs}
     stored = _read(path, key)
+    if stored is None and cache is None:
+        stored = _read(bundled_cache(), key)
     if stored is not None:
         arcs = {}
         for (obj, s, t), d in stored.arcs.items():
@@ -406,6 +413,13 @@ def scenario_motion_domain(
 
     nominal = domain if domain is not None else domain_of(scenario)
     return motion_domain(build_scene(scenario), nominal, feasible=feasible)
+
+
+def bundled_cache() -> Path:
+    """The durations of the bundled scenarios, computed ahead and shipped beside them
+    (``envs/`` :data:`BUNDLED_CACHE`; remade by ``scripts/bundled_durations.py``): read when
+    the user's cache lacks a scene, never written at run time."""
+    return data_dir("envs") / BUNDLED_CACHE
 
 
 def _read(path: Path, key: str) -> database.StoredDurations | None:
