@@ -484,7 +484,7 @@ class Executor:
                 self._fail(item, k, f"injected failure ({rule})", rule)
                 return self._skipped(item)
             try:
-                task = self.motions.start_move(a, k, step, t, item.group)
+                task = self.motions.start_move(a, k, step, t)
             except MotionError as e:
                 since = self.wait_since.setdefault(a.ee, t)
                 if self.motions.blocked(e, a) and t - since < WAIT_LIMIT:

@@ -102,7 +102,7 @@ class Motions:
         task.traj, task.qadr, task.delay = traj, qadr, task.duration
         task.duration += traj.duration
 
-    def start_move(self, a: Action, k: int, step: Step, t: float, group: int = -1) -> Task:
+    def start_move(self, a: Action, k: int, step: Step, t: float) -> Task:
         conv = self.ex._conv(a.object, k)
         if not conv.ok:
             raise MotionError(a.ee, f"step not convertible: {conv.reason}")
@@ -138,8 +138,7 @@ class Motions:
             path = JointPath(joints, np.vstack([q0, q1]))  # a nudge into place, no planning
         elif set(joints) == set(base_joints(a.ee)):
             q1 = np.array([q1[joints.index(j)] for j in base_joints(a.ee)])
-            self.ex.traffic.check_heading(a.ee, q1)
-            view, exclude = self.ex.traffic.base_view(a.ee, group)
+            view, exclude = self.ex.traffic.base_view(a.ee)
             if not a.loaded:  # the object it goes to take will sit on its tray
                 exclude = (*exclude, a.object)
             try:
@@ -149,7 +148,13 @@ class Motions:
                 if not idle:
                     raise
                 for other in idle:
-                    t = max(t, self.ex.traffic.give_way(other, a, q1, view, exclude, t))
+                    try:
+                        t = max(t, self.ex.traffic.give_way(other, a, q1, view, exclude, t))
+                    except MotionError:
+                        if self.ex.traffic.idle(other):
+                            raise
+                        raise e from None  # it waits on: the other may give way instead
+                    self.ex.wait_since.pop(other, None)
                 path = plan_base(self.ex.scene, view, a.ee, q1, seed=self.ex.seed, exclude=exclude)
             order = [path.joints.index(j) for j in joints]
             path = JointPath(joints, path.waypoints[:, order])
@@ -157,5 +162,5 @@ class Motions:
             path = JointPath(joints, np.vstack([q0, q1]))
         traj = time_parameterize(path)
         if set(joints) == set(base_joints(a.ee)):
-            self.ex.traffic.check_crossing(a.ee, traj, qadr)
+            self.ex.traffic.check_timed(a.ee, traj, t)
         return Task(a, k, t, traj.duration, traj, qadr)

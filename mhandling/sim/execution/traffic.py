@@ -1,10 +1,14 @@
-"""Traffic: who gives way to whom (see docs/execution.md).
+"""Traffic: who gives way to whom, and mobile robots coordinated in time (see
+docs/execution.md, Traffic).
 
 :class:`Traffic` keeps moves from meeting: an idle arm in the way of another arm's move goes
-home first; an idle mobile robot standing on another one's goal drives to a parking pose of its
-own (:class:`~mhandling.sim.execution.report.ParkingMove`); a mobile robot's drive waits for
-another one's running drive that it would meet or that ends at its goal. It owns the parking
-record and the footprint radii; the rest it reads from its executor.
+home first; a mobile robot standing on another one's goal drives to a parking pose of its own
+(:class:`~mhandling.sim.execution.report.ParkingMove`) when it is idle, or when it waits itself
+for a spot (a swap: the one standing in the way parks aside first). Floor space is shared in
+time: a mobile robot's drive is planned against where the others stand or where their running
+drives end, and its timed trajectory is checked against their timed trajectories (footprint
+rectangles kept :data:`BASE_CLEARANCE` apart at every control step); a drive that would meet
+one waits. It owns the parking record and the footprints; the rest it reads from its executor.
 
 Times in seconds, lengths in metres, angles in radians.
 """
@@ -20,12 +24,17 @@ import numpy as np
 
 from mhandling.options import TIME_TOL
 from mhandling.plans.plan import Action, ActionType
-from mhandling.sim.collision import PENETRATION
 from mhandling.sim.execution.report import ParkingMove
 from mhandling.sim.execution.tasks import Task
 from mhandling.sim.kinematics.ik import PENETRATION as MOTION_PENETRATION
 from mhandling.sim.motion.arm import plan_arm
-from mhandling.sim.motion.base import BASE_HEADROOM, base_footprint, plan_base
+from mhandling.sim.motion.base import (
+    BASE_HEADROOM,
+    Footprint,
+    base_footprint,
+    plan_base,
+    rectangles_overlap,
+)
 from mhandling.sim.motion.errors import MotionError
 from mhandling.sim.motion.grid import OccupancyGrid
 from mhandling.sim.motion.paths import JointPath, Trajectory, time_parameterize
@@ -46,6 +55,8 @@ PARK_STEP = 0.1
 PARK_RANGE = 3.0
 #: directions tried on each ring of the search
 PARK_DIRECTIONS = 16
+#: distance [m] the footprint rectangles of two mobile robots keep while one of them drives
+BASE_CLEARANCE = 0.03
 
 
 def base_joints(ee: str) -> list[str]:
@@ -60,12 +71,12 @@ class Traffic:
     Attributes:
         ex: The executor whose moves it orders.
         parking: The parking moves so far, in time order.
-        radii: Footprint radii of mobile robots [m].
+        footprints: Footprints of mobile robots.
     """
 
     ex: Executor
     parking: list[ParkingMove] = field(default_factory=list)
-    radii: dict[str, float] = field(default_factory=dict)
+    footprints: dict[str, Footprint] = field(default_factory=dict)
 
     def arm_in_the_way(self, a: Action, k: int) -> bool:
         """Whether the goal of arm move ``a`` (step ``k``'s configuration) collides with another
@@ -122,101 +133,78 @@ class Traffic:
             self.ex._say(f"home {other} gives way to {a.ee}")
         return bool(blockers)
 
-    def base_view(self, ee: str, group: int = -1) -> tuple[mujoco.MjData, tuple[str, ...]]:
+    def base_view(self, ee: str) -> tuple[mujoco.MjData, tuple[str, ...]]:
         """Where the scene stands for planning a base motion of ``ee``, and what to leave
-        out: a mobile robot already driving is an obstacle where it is halfway through its
-        drive (one giving way: where it parks); one about to drive in the same command
-        (``group``) is left out, and so are the objects on the trays of both and
-        of ``ee``."""
+        out: another mobile robot stands where it is, or, driving, where its drive ends (the
+        timed check, :meth:`check_timed`, sees it on its way); the objects on the trays of
+        driving robots and of ``ee`` are left out."""
         exclude = [o for o, h in self.ex.world.holders.items() if h.ee == ee]
         view = mujoco.MjData(self.ex.scene.model)
         view.qpos[:] = self.ex.world.data.qpos
-        about = {
-            e
-            for e, q in self.ex.queues.items()
-            if q and group >= 0 and q[0].group == group and q[0].action.type is ActionType.MOVE
-        }
-        driving = {e for e, task in self.ex.running.items() if task.traj is not None}
-        for e in about | driving:
-            if e == ee or self.ex.scene.end_effectors[e].kind != "mobile":
+        for e, task in self.ex.running.items():
+            if e == ee or self.drive(e) is None or task.traj is None:
                 continue
-            task = self.ex.running.get(e)
             exclude += [o for o, h in self.ex.world.holders.items() if h.ee == e]
-            if task is None or task.traj is None:
-                exclude.append(e)
-                continue
-            at = task.traj.sample((1.0 if task.parking else 0.5) * task.traj.duration)
+            at = task.traj.sample(task.traj.duration)
             for i, v in zip(task.qadr, at, strict=True):
                 view.qpos[i] = v
         mujoco.mj_forward(self.ex.scene.model, view)
         return view, tuple(exclude)
 
+    def footprint(self, ee: str) -> Footprint:
+        """The footprint of mobile robot ``ee`` (computed once)."""
+        if ee not in self.footprints:
+            self.footprints[ee] = base_footprint(
+                self.ex.scene, self.ex.world.data, ee, spacing=0.05
+            )
+        return self.footprints[ee]
+
     def radius(self, ee: str) -> float:
         """The radius [m] of mobile robot ``ee``'s footprint."""
-        if ee not in self.radii:
-            fp = base_footprint(self.ex.scene, self.ex.world.data, ee, spacing=0.05)
-            self.radii[ee] = fp.radius
-        return self.radii[ee]
+        return self.footprint(ee).radius
 
-    def check_heading(self, ee: str, goal: np.ndarray) -> None:
-        """Refuse a base goal near where another mobile robot's running drive ends.
+    def drive(self, ee: str) -> Task | None:
+        """The running task of mobile robot ``ee`` when it moves its base along a
+        trajectory (a drive or a parking move), else None."""
+        task = self.ex.running.get(ee)
+        info = self.ex.scene.end_effectors.get(ee)
+        if task is None or task.traj is None or info is None or info.kind != "mobile":
+            return None
+        return task if set(base_joints(ee)) <= set(task.traj.joints) else None
+
+    def check_timed(self, ee: str, traj: Trajectory, start: float) -> None:
+        """Refuse a drive of mobile robot ``ee`` along ``traj`` from ``start`` [s] that comes
+        nearer than :data:`BASE_CLEARANCE` to another mobile robot on its running drive (a
+        parking move included), or that ends where such a drive passes later: both footprint
+        rectangles are sampled every control step from ``start`` until that drive ends. A
+        robot standing still is an obstacle of the planning grid instead
+        (:meth:`base_view`), and so is where a drive ends.
 
         Raises:
-            MotionError: "the goal pose ..." naming that robot (so the move waits for it).
+            MotionError: "the goal pose is reached only across ..." naming that robot (so the
+                move waits for it).
         """
-        for e, task in self.ex.running.items():
-            info = self.ex.scene.end_effectors[e]
-            if e == ee or info.kind != "mobile" or task.traj is None or task.parking:
+        mine = [list(traj.joints).index(j) for j in base_joints(ee)]
+        for e in list(self.ex.running):
+            task = self.drive(e)
+            if e == ee or task is None or task.traj is None or task.end <= start + TIME_TOL:
                 continue
-            end = task.traj.sample(task.traj.duration)
-            joints = list(task.traj.joints)
-            if not all(j in joints for j in base_joints(e)[:2]):
-                continue
-            xy = np.array([end[joints.index(j)] for j in base_joints(e)[:2]])
-            if float(np.linalg.norm(xy - goal[:2])) < self.radius(ee) + self.radius(e):
+            theirs = [list(task.traj.joints).index(j) for j in base_joints(e)]
+            ts = np.arange(start, task.end + self.ex.dt, self.ex.dt)
+            p = traj.sample_many(ts - start)[:, mine]
+            q = task.traj.sample_many(ts - task.start - task.delay)[:, theirs]
+            hit = rectangles_overlap(
+                self.footprint(ee).corners(p, 0.5 * BASE_CLEARANCE),
+                self.footprint(e).corners(q, 0.5 * BASE_CLEARANCE),
+            )
+            if hit.any():
+                at = float(ts[int(np.argmax(hit))] - self.ex.t)
                 raise MotionError(
                     ee,
-                    f"the goal pose ({goal[0]:.2f} m, {goal[1]:.2f} m) is where {e} is heading",
+                    f"the goal pose is reached only across {e}'s drive "
+                    f"(they would meet in {at:.2f} s)",
                     (e,),
                 )
-
-    def check_crossing(self, ee: str, traj: Trajectory, qadr: tuple[int, ...]) -> None:
-        """Refuse a drive of mobile robot ``ee`` starting now along ``traj`` (joints at
-        ``qadr``) that would meet another mobile robot on its running drive: both are sampled
-        every control step while both drive, their bodies checked for contacts deeper than
-        :data:`PENETRATION` (the run's own check). Its path was planned against where that
-        robot stands halfway (:meth:`base_view`), not against its motion.
-
-        Raises:
-            MotionError: "the goal pose ..." naming that robot (so the move waits for it).
-        """
-        model = self.ex.scene.model
-        view: mujoco.MjData | None = None
-        for e, task in self.ex.running.items():
-            info = self.ex.scene.end_effectors[e]
-            if e == ee or info.kind != "mobile" or task.traj is None:
-                continue
-            if view is None:
-                view = mujoco.MjData(model)
-                view.qpos[:] = self.ex.world.data.qpos
-            mine, theirs = list(qadr), list(task.qadr)
-            for s in np.arange(
-                0.0, min(traj.duration, task.end - self.ex.t) + TIME_TOL, self.ex.dt
-            ):
-                view.qpos[mine] = traj.sample(float(s))
-                view.qpos[theirs] = task.traj.sample(float(self.ex.t + s - task.start - task.delay))
-                mujoco.mj_kinematics(model, view)
-                mujoco.mj_collision(model, view)
-                for i in range(view.ncon):
-                    c = view.contact[i]
-                    pair = {geom_entity(model, c.geom1), geom_entity(model, c.geom2)}
-                    if c.dist < -PENETRATION and pair == {ee, e}:
-                        raise MotionError(
-                            ee,
-                            f"the goal pose is reached only across {e}'s drive "
-                            f"(they would meet in {s:.2f} s)",
-                            (e,),
-                        )
 
     def idle(self, ee: str) -> bool:
         """Whether mobile robot ``ee`` has no running and no queued action."""
@@ -229,11 +217,28 @@ class Traffic:
             and not self.ex.queues.get(ee)
         )
 
+    def waits(self, ee: str) -> bool:
+        """Whether mobile robot ``ee`` stands waiting for its own next drive (its goal or its
+        way taken for now)."""
+        info = self.ex.scene.end_effectors.get(ee)
+        queued = self.ex.queues.get(ee)
+        return (
+            info is not None
+            and info.kind == "mobile"
+            and ee not in self.ex.running
+            and ee in self.ex.wait_since
+            and queued is not None
+            and bool(queued)
+            and queued[0].action.type is ActionType.MOVE
+        )
+
     def idle_blockers(self, ee: str, error: MotionError) -> list[str]:
-        """The idle mobile robots on which the goal of ``ee``'s base motion failed."""
+        """The mobile robots that stand on the goal of ``ee``'s base motion (the cause of
+        ``error``) and give way: the idle ones, and those that wait themselves for a spot
+        (two robots swapping places: the one in the way parks aside first)."""
         if not error.cause.startswith("the goal pose"):
             return []
-        return [c for c in error.contacts if c != ee and self.idle(c)]
+        return [c for c in error.contacts if c != ee and (self.idle(c) or self.waits(c))]
 
     def give_way(
         self,
@@ -244,7 +249,8 @@ class Traffic:
         exclude: tuple[str, ...],
         t: float,
     ) -> float:
-        """Start the move of idle mobile robot ``ee`` to a parking pose out of the way of
+        """Start the move of mobile robot ``ee`` (idle, or waiting for a spot itself) to a
+        parking pose out of the way of
         ``a.ee``'s base motion to ``goal`` (see the module docstring), put it there in
         ``view``, and return when it is parked [s].
 
@@ -318,6 +324,10 @@ class Traffic:
                             ) from None
                         continue
                     traj = time_parameterize(path)
+                    try:
+                        self.check_timed(ee, traj, t)
+                    except MotionError:
+                        continue
                     own = Action(ActionType.MOVE, ee, "", "", t, t)  # in no plan
                     task = Task(own, -1, t, traj.duration, traj, qadr, parking=True)
                     self.ex.running[ee] = task

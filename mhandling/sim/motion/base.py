@@ -59,6 +59,16 @@ class Footprint:
         """Largest distance of a point of the rectangle from the base origin [m]."""
         return float(np.max(np.linalg.norm(self.points, axis=1)))
 
+    def corners(self, poses: np.ndarray, grow: float = 0.0) -> np.ndarray:
+        """The rectangle's corners in the world, grown by ``grow`` [m] on every side, for
+        each base pose ``(x, y, yaw)`` of ``poses`` (shape ``(n, 3)``): shape ``(n, 4, 2)``."""
+        lo, hi = np.array(self.lo) - grow, np.array(self.hi) + grow
+        local = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        x = poses[:, None, 0] + c[:, None] * local[None, :, 0] - s[:, None] * local[None, :, 1]
+        y = poses[:, None, 1] + s[:, None] * local[None, :, 0] + c[:, None] * local[None, :, 1]
+        return np.stack((x, y), axis=-1)
+
     def at(self, x: float, y: float, yaw: float) -> np.ndarray:
         """The test points in the world with the base at ``(x, y, yaw)`` [m, rad]."""
         c, s = math.cos(yaw), math.sin(yaw)
@@ -97,6 +107,19 @@ def base_footprint(scene: Scene, data: mujoco.MjData, ee: str, *, spacing: float
         points,
         float(world[:, 2].max()),
     )
+
+
+def rectangles_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Whether the rectangles ``a[k]`` and ``b[k]`` (corners in order, shape ``(n, 4, 2)``
+    each, as :meth:`Footprint.corners` gives them) overlap, per ``k``: shape ``(n,)``
+    (separating axis test on the four edge directions)."""
+    axes = np.concatenate(
+        (a[:, 1:3] - a[:, 0:2], b[:, 1:3] - b[:, 0:2]), axis=1
+    )  # (n, 4, 2): two edge directions of each
+    pa = np.einsum("ncd,nkd->nkc", a, axes)
+    pb = np.einsum("ncd,nkd->nkc", b, axes)
+    apart = (pa.max(axis=2) < pb.min(axis=2)) | (pb.max(axis=2) < pa.min(axis=2))
+    return np.asarray(~apart.any(axis=1))
 
 
 def _wrap(angle: float) -> float:
