@@ -317,8 +317,21 @@ def execute_plan(
                 "ok": r.ok,
                 "objects": list(r.objects),
                 "makespan": _num(r.makespan),
+                "failure_kind": r.failure_kind,
             }
             for r in report.replans
+        ],
+        "motion_failures": [
+            {
+                "t": _num(f.t),
+                "ee": f.ee,
+                "object": f.object,
+                "arc": f.arc,
+                "kind": f.kind,
+                "attempts": f.attempts,
+                "causes": list(f.causes),
+            }
+            for f in report.failures
         ],
         "failures": [str(f) for f in failures],
         "collisions": list(report.collisions),

@@ -42,9 +42,10 @@ def test_started_arcs_run_in_mujoco_with_their_executed_durations() -> None:
 
 
 def test_a_failed_motion_leaves_the_object_where_it_was() -> None:
-    # the left arm's first motion fails (an injected failure: since the idle right arm gives
-    # way, no motion of this factory fails by itself)
-    env = HandlingEnv("dual_arm_table", mode="kinematic", failures=["ee=left_arm,times=1"])
+    # the left arm's first motion fails, on its first attempt and on both retries (an injected
+    # failure that persists: since the idle right arm gives way, no motion of this factory
+    # fails by itself, and a failure of one attempt only is retried away)
+    env = HandlingEnv("dual_arm_table", mode="kinematic", failures=["ee=left_arm,times=3"])
     steps = run(env, 40)
     failures = [f for *_, f in steps if f]
     assert failures, "the left arm's motion was to fail"

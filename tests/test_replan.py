@@ -37,6 +37,7 @@ from mhandling.sim.execution.failures import (
     check_rules,
     parse_rule,
 )
+from mhandling.sim.execution.retries import MOTION_RETRIES
 from mhandling.sim.scene.builder import Scene
 from tests.test_bad_input import expect_error
 
@@ -192,7 +193,7 @@ def test_a_failed_arc_is_replanned_locally_with_another_grasp() -> None:
     plan, scene = planned.plan, planned.scene
     first = plan.planned[0].steps[0]
     assert first.target.ee == "KL"
-    rule = FailureRule(arc=arc_text(first))
+    rule = FailureRule(arc=arc_text(first), times=0)  # persistent: every retry fails too
     ex = Executor(scene, failures=[rule])
     report = ex.execute(plan)
     _delivered_without_collision(report)
@@ -208,6 +209,31 @@ def test_a_failed_arc_is_replanned_locally_with_another_grasp() -> None:
     assert used <= {s.source.ee for s in plan.planned[0].steps} | {"table_right"}
 
 
+def test_a_transient_failure_is_retried_and_loses_no_object() -> None:
+    # object1's first motion fails once: retried at once with another seed, it goes on; on
+    # main the failed arc was removed for good and neither replan found a path for object1
+    plan, scene = _planned("two_arms_two_mobiles")
+    report = execute_kinematic(scene, plan, failures=[parse_rule("object=object1,times=1")])
+    _delivered_without_collision(report)
+    assert report.replans == ()
+    (failure,) = report.failures
+    assert (failure.kind, failure.object, failure.ee) == ("transient", "object1", "KL")
+    assert "injected failure" in failure.causes[0] and failure.attempts >= 2
+
+
+def test_a_failure_that_persists_over_the_retries_is_replanned() -> None:
+    # every attempt of object1's first motion fails: only then is its arc removed, and the
+    # local replan takes the object with the second grasp ("crown", as "top")
+    planned = plan_with_kinematics(_scenario("two_arms_one_mobile", 1, cylinder={"crown": ["top"]}))
+    plan, scene = planned.plan, planned.scene
+    rule = FailureRule(object="object1", times=MOTION_RETRIES + 1)
+    report = execute_kinematic(scene, plan, failures=[rule])
+    _delivered_without_collision(report)
+    (failure,) = report.failures
+    assert failure.kind == "persistent" and failure.attempts == MOTION_RETRIES + 1
+    assert report.replans[0].failure_kind == "persistent" and report.replans[-1].ok
+
+
 def test_a_broken_robot_is_replanned_globally_around() -> None:
     # M1 is out of order from the start: every motion it is given fails; the local replan
     # (same end-effectors, M1 among them) finds nothing, the global one sends everything by M2
@@ -216,6 +242,8 @@ def test_a_broken_robot_is_replanned_globally_around() -> None:
     _delivered_without_collision(report)
     kinds = [(r.kind, r.ok) for r in report.replans]
     assert kinds == [("local", False), ("global", True)]
+    assert {r.failure_kind for r in report.replans} == {"out_of_order"}
+    assert [f.kind for f in report.failures] == ["out_of_order"]  # no retries
     assert report.executed_occupation["M1"] == ()
     assert {o for o, _, _ in report.executed_occupation["M2"]} == {"object1", "object2", "object3"}
     assert report.executed_makespan > execute_kinematic(scene, plan).executed_makespan
@@ -225,7 +253,7 @@ def test_an_object_no_replan_can_save_is_reported_with_its_last_pose() -> None:
     # the only grasp KL can take object1 with fails: neither replan finds a path; object1 is
     # undelivered, still on the left table, the others are delivered
     plan, scene = _planned("two_arms_two_mobiles")
-    rule = FailureRule(arc=arc_text(plan.object("object1").steps[0]))
+    rule = FailureRule(object="object1", arc=arc_text(plan.object("object1").steps[0]), times=0)
     report = execute_kinematic(scene, plan, failures=[rule])
     assert report.undelivered == ("object1",)
     assert report.delivered == ("object2", "object3")
@@ -254,7 +282,10 @@ def test_the_run_report_lists_replans_and_executed_actions(tmp_path: Path) -> No
     assert status == 0
     report = json.loads(out.read_text())
     assert [r["kind"] for r in report["replans"]] == ["local", "global"]
+    assert [r["failure_kind"] for r in report["replans"]] == ["out_of_order"] * 2
     assert report["failures"] == ["ee=M1,after=0,times=0"]
+    (failure,) = report["motion_failures"]
+    assert (failure["kind"], failure["ee"], failure["attempts"]) == ("out_of_order", "M1", 1)
     acts = report["timeline"]["actions"]
     assert any(a["skipped"] and a["ee"] == "M1" for a in acts)
     done = [a for a in acts if not a["skipped"]]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
@@ -232,7 +232,7 @@ def run_command(
         f"delivered {len(report['delivered'])}, undelivered {len(report['undelivered'])}, "
         f"skipped {len(report['skipped'])}; {len(report['collisions'])} collision(s), "
         f"{len(report['timeline']['parking'])} parking move(s), "
-        f"{len(report['replans'])} replan(s); "
+        f"{_failures(report)}, {len(report['replans'])} replan(s); "
         f"{report['steps']} control steps in {seconds:.1f} s",
         highlight=False,
     )
@@ -247,6 +247,15 @@ def run_command(
         pipeline.write_report(report, json_out)
         console.print(f"report -> {json_out}", highlight=False)
     return 0 if pipeline.run_succeeded(report) else 1
+
+
+def _failures(report: dict[str, Any]) -> str:
+    """The run's failed motions in words: ``"2 failed motion(s) (1 transient, 1 persistent)"``."""
+    kinds = [f["kind"] for f in report.get("motion_failures", [])]
+    if not kinds:
+        return "0 failed motion(s)"
+    counts = ", ".join(f"{kinds.count(k)} {k}" for k in dict.fromkeys(kinds))
+    return f"{len(kinds)} failed motion(s) ({counts})"
 
 
 def reach(

@@ -25,7 +25,12 @@ from mhandling.plans.commands import step_actions, with_steps
 from mhandling.plans.plan import ActionType, Plan, Step
 from mhandling.sim.collision import PENETRATION, ContactRule
 from mhandling.sim.execution.dispatch import Dispatcher
-from mhandling.sim.execution.failures import FailureInjector, FailureRule, check_rules
+from mhandling.sim.execution.failures import (
+    FailureInjector,
+    FailureRule,
+    arc_text,
+    check_rules,
+)
 from mhandling.sim.execution.motions import Motions
 from mhandling.sim.execution.progress import Progress
 from mhandling.sim.execution.replan import DomainReplanner, Failure, Replanner, Replanning
@@ -34,12 +39,20 @@ from mhandling.sim.execution.report import (
     ROT_TOLERANCE,
     ExecutedAction,
     Interval,
+    MotionFailure,
     ObjectResult,
     ParkingMove,
     Record,
     Replan,
     RunReport,
     StepDone,
+)
+from mhandling.sim.execution.retries import (
+    MOTION_RETRIES,
+    OUT_OF_ORDER,
+    PERSISTENT,
+    TRANSIENT,
+    attempts,
 )
 from mhandling.sim.execution.tasks import ExecutionError, Queued, Task
 from mhandling.sim.execution.traffic import Traffic
@@ -62,6 +75,7 @@ __all__ = [
     "ExecutionError",
     "Executor",
     "Interval",
+    "MotionFailure",
     "ObjectResult",
     "ParkingMove",
     "Replan",
@@ -154,6 +168,7 @@ class Executor:
         self.running: dict[str, Task] = {}
         self.retry_at: dict[str, float] = {}  #: a blocked move tries again then [s]
         self.wait_since: dict[str, float] = {}  #: since when a blocked move waits [s]
+        self.retrying: dict[str, list[str]] = {}  #: a move's failed attempts so far
         self.finished: list[StepDone] = []
         # the record
         self.record = Record()
@@ -479,34 +494,77 @@ class Executor:
                 if a.type is ActionType.UNGRASP and self.scene.end_effectors[a.ee].active:
                     self.motions.add_retreat(task)
                 return task
-            rule = None if a.ee in self.wait_since else self.injector.check(a, step, t)
-            if rule is not None:
-                self._fail(item, k, f"injected failure ({rule})", rule)
-                return self._skipped(item)
+            return self._start_move(item, k, step)
+        except MotionError as e:
+            self.wait_since.pop(a.ee, None)
+            self._fail(item, k, str(e), None)
+            return self._skipped(item)
+
+    def _start_move(self, item: Queued, k: int, step: Step) -> Task | None:
+        """Start move ``item`` (of step ``k``, ``step``) now, retrying a failed motion
+        (:mod:`~mhandling.sim.execution.retries`); None when its goal is taken for now (it
+        waits). Every failed attempt is recorded: a transient failure when a retry worked,
+        else the move fails (persistent, or out of order) and is replanned."""
+        a, t = item.action, self.t
+        causes = self.retrying.setdefault(a.ee, [])
+        rule: FailureRule | None = None
+        for attempt in attempts(self.seed):
+            fired = None if a.ee in self.wait_since else self.injector.check(a, step, t)
+            if fired is not None:
+                rule = fired
+                causes.append(f"injected failure ({fired})")
+                if fired.breaks_ee:
+                    self._failure(item, k, OUT_OF_ORDER, rule)
+                    return self._skipped(item)
+                continue
             try:
-                task = self.motions.start_move(a, k, step, t)
+                task = self.motions.start_move(a, k, step, t, attempt)
             except MotionError as e:
                 since = self.wait_since.setdefault(a.ee, t)
                 if self.motions.blocked(e, a) and t - since < WAIT_LIMIT:
                     if since == t:
                         self._say(f"wait {a}: {e}")
                     return None
-                raise
+                self.wait_since.pop(a.ee, None)
+                causes.append(str(e))
+                if attempt.index < MOTION_RETRIES:
+                    self._say(f"retry {a}: {e}")
+                continue
             self.wait_since.pop(a.ee, None)
+            if causes:
+                self._failure(item, k, TRANSIENT, None)
+            self.retrying.pop(a.ee, None)
             task.direct = item.direct
             return task
-        except MotionError as e:
-            self.wait_since.pop(a.ee, None)
-            self._fail(item, k, str(e), None)
-            return self._skipped(item)
+        self._failure(item, k, PERSISTENT, rule)
+        return self._skipped(item)
+
+    def _failure(self, item: Queued, k: int, kind: str, rule: FailureRule | None) -> None:
+        """Record the failed attempts of ``item``'s motion as a failure of ``kind``; a
+        persistent or out-of-order one fails the move (:meth:`_fail`)."""
+        a = item.action
+        causes = tuple(self.retrying.pop(a.ee, []))
+        step = self.steps[a.object][k]
+        failure = MotionFailure(self.t, a.ee, a.object, arc_text(step), kind, causes)
+        self.record.failures.append(failure)
+        self._say(str(failure))
+        if kind != TRANSIENT:
+            self._fail(item, k, causes[-1], rule, kind)
 
     def _skipped(self, item: Queued) -> Task:
         self.actions.append(ExecutedAction(item.action, self.t, self.t, skipped=True))
         return Task(item.action, -1, self.t, 0.0, skipped=True)
 
-    def _fail(self, item: Queued, k: int, reason: str, rule: FailureRule | None) -> None:
-        """A motion of ``item`` failed: replan (plans), report the step (single steps), or
-        end the object's handling."""
+    def _fail(
+        self,
+        item: Queued,
+        k: int,
+        reason: str,
+        rule: FailureRule | None,
+        kind: str = PERSISTENT,
+    ) -> None:
+        """A motion of ``item`` failed (``kind``: persistent or out of order): replan (plans),
+        report the step (single steps), or end the object's handling."""
         a = item.action
         text = f"{a} at {self.t:.2f} s: {reason}"
         self._say(f"fail {text}")
@@ -516,7 +574,7 @@ class Executor:
             self.finished.append(StepDone(a.object, replace(step, end=self.t), False, text))
             return
         if k < 0 or not self.replanning.note(
-            Failure(a.object, self.steps[a.object][k], text, rule)
+            Failure(a.object, self.steps[a.object][k], text, rule, kind)
         ):
             self.failed[a.object] = text
 

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mhandling.plans.plan import Action, Step
+from mhandling.sim.execution.retries import Attempt
 from mhandling.sim.execution.tasks import Task
 from mhandling.sim.execution.traffic import base_joints
 from mhandling.sim.motion.arm import plan_arm
@@ -102,7 +103,13 @@ class Motions:
         task.traj, task.qadr, task.delay = traj, qadr, task.duration
         task.duration += traj.duration
 
-    def start_move(self, a: Action, k: int, step: Step, t: float) -> Task:
+    def start_move(self, a: Action, k: int, step: Step, t: float, attempt: Attempt) -> Task:
+        """Start the move ``a`` (of step ``k``, ``step``) at ``t`` [s], planned as
+        ``attempt`` says (its seed, an arm's planner).
+
+        Raises:
+            MotionError: The motion cannot be planned (or must wait, :meth:`blocked`).
+        """
         conv = self.ex._conv(a.object, k)
         if not conv.ok:
             raise MotionError(a.ee, f"step not convertible: {conv.reason}")
@@ -131,7 +138,8 @@ class Motions:
                 q_start=q0,
                 held_object=a.object if holds else None,
                 take_object=None if holds else a.object,
-                seed=self.ex.seed,
+                seed=attempt.seed,
+                planner=attempt.arm_planner,
             )
             path = JointPath(joints, path.waypoints)
         elif set(joints) == set(base_joints(a.ee)) and float(np.max(np.abs(q1 - q0))) < NUDGE:
@@ -142,7 +150,7 @@ class Motions:
             if not a.loaded:  # the object it goes to take will sit on its tray
                 exclude = (*exclude, a.object)
             try:
-                path = plan_base(self.ex.scene, view, a.ee, q1, seed=self.ex.seed, exclude=exclude)
+                path = plan_base(self.ex.scene, view, a.ee, q1, seed=attempt.seed, exclude=exclude)
             except MotionError as e:
                 idle = self.ex.traffic.idle_blockers(a.ee, e)
                 if not idle:
@@ -155,7 +163,7 @@ class Motions:
                             raise
                         raise e from None  # it waits on: the other may give way instead
                     self.ex.wait_since.pop(other, None)
-                path = plan_base(self.ex.scene, view, a.ee, q1, seed=self.ex.seed, exclude=exclude)
+                path = plan_base(self.ex.scene, view, a.ee, q1, seed=attempt.seed, exclude=exclude)
             order = [path.joints.index(j) for j in joints]
             path = JointPath(joints, path.waypoints[:, order])
         else:

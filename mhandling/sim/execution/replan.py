@@ -23,6 +23,7 @@ from mhandling.planning.domain import Arc, Domain, ObjectSpec, State
 from mhandling.plans.plan import Plan, Step
 from mhandling.sim.execution.failures import FailureRule
 from mhandling.sim.execution.report import Replan
+from mhandling.sim.execution.retries import PERSISTENT
 from mhandling.sim.grasp.checker import KinematicChecker
 from mhandling.sim.scene.builder import Scene
 
@@ -62,12 +63,14 @@ class DomainReplanner:
 
 @dataclass
 class Failure:
-    """A failed motion waiting for the running actions to end before replanning."""
+    """A failed motion waiting for the running actions to end before replanning; ``kind`` is
+    ``"persistent"`` or ``"out_of_order"`` (:mod:`~mhandling.sim.execution.retries`)."""
 
     object: str
     step: Step
     reason: str
     rule: FailureRule | None
+    kind: str = PERSISTENT
 
 
 @dataclass
@@ -162,7 +165,9 @@ class Replanning:
                 reason = "the planner failed"
             makespan = plan.makespan if plan is not None and ok else math.inf
             self.records.append(
-                Replan(t, kind, obj, failure.reason, ok, tuple(names), makespan, reason)
+                Replan(
+                    t, kind, obj, failure.reason, ok, tuple(names), makespan, reason, failure.kind
+                )
             )
             say(str(self.records[-1]))
             if ok:

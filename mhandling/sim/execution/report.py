@@ -1,5 +1,5 @@
 """What an execution reports: :class:`RunReport` and its parts (per object, per action, the
-parking moves and the replans).
+parking moves, the failed motions by kind and the replans).
 
 Times in seconds, lengths in metres, angles in radians.
 """
@@ -89,6 +89,40 @@ class ParkingMove:
 
 
 @dataclass(frozen=True)
+class MotionFailure:
+    """A motion that failed at least once (:mod:`~mhandling.sim.execution.retries`).
+
+    Attributes:
+        t: When it first failed [s].
+        ee: The end-effector that was to move.
+        object: The object of its action.
+        arc: Its step, written as a failure rule names it (``"ee/grasp@ws -> ee/grasp@ws"``).
+        kind: ``"transient"`` (a retry planned it), ``"persistent"`` (every attempt failed:
+            replanned without the arc) or ``"out_of_order"`` (its end-effector is out of
+            order: replanned without it).
+        causes: Why each failed attempt failed, in order.
+    """
+
+    t: float
+    ee: str
+    object: str
+    arc: str
+    kind: str
+    causes: tuple[str, ...]
+
+    @property
+    def attempts(self) -> int:
+        """Attempts made: the failed ones, and the one that worked for a transient failure."""
+        return len(self.causes) + (self.kind == "transient")
+
+    def __str__(self) -> str:
+        return (
+            f"{self.kind} failure of {self.ee} for {self.object} at {self.t:.2f} s "
+            f"({self.attempts} attempt(s)): {self.causes[-1]}"
+        )
+
+
+@dataclass(frozen=True)
 class Replan:
     """One replanning after a failed motion (Algorithm 2).
 
@@ -101,6 +135,8 @@ class Replan:
         objects: The objects it planned.
         makespan: The new plan's makespan from ``t`` [s].
         reason: Why it found no path ("" when it did).
+        failure_kind: The kind of the failure (``"persistent"`` or ``"out_of_order"``, see
+            :class:`MotionFailure`).
     """
 
     t: float
@@ -111,6 +147,7 @@ class Replan:
     objects: tuple[str, ...]
     makespan: float
     reason: str = ""
+    failure_kind: str = "persistent"
 
     def __str__(self) -> str:
         what = "found a path" if self.ok else f"found no path: {self.reason}"
@@ -163,6 +200,7 @@ class RunReport:
         replans: The replannings, in time order.
         actions: Every action started or skipped, in the order it started.
         mode: The world's mode (``kinematic`` or ``physics``).
+        failures: The motions that failed at least once, by kind, in time order.
     """
 
     executed_makespan: float
@@ -179,6 +217,7 @@ class RunReport:
     replans: tuple[Replan, ...] = ()
     actions: tuple[ExecutedAction, ...] = ()
     mode: str = "kinematic"
+    failures: tuple[MotionFailure, ...] = ()
 
 
 @dataclass
@@ -190,12 +229,14 @@ class Record:
         collisions: Per colliding geom pair, its line (first time, geoms, depth).
         executed: Per object, its steps as executed.
         last_end: Per object, when its last action ended [s].
+        failures: The motions that failed at least once, by kind.
     """
 
     actions: list[ExecutedAction] = field(default_factory=list)
     collisions: dict[tuple[str, str], str] = field(default_factory=dict)
     executed: dict[str, list[Step]] = field(default_factory=dict)
     last_end: dict[str, float] = field(default_factory=dict)
+    failures: list[MotionFailure] = field(default_factory=list)
 
     def report(
         self,
@@ -251,4 +292,5 @@ class Record:
             replans=tuple(replans),
             actions=tuple(self.actions),
             mode=world.mode,
+            failures=tuple(self.failures),
         )
