@@ -163,6 +163,8 @@ class Motions:
                             raise
                         raise e from None  # it waits on: the other may give way instead
                     self.ex.wait_since.pop(other, None)
+                    # what it carries is parked with it, though the view leaves it behind
+                    exclude += tuple(o for o, h in self.ex.world.holders.items() if h.ee == other)
                 path = plan_base(self.ex.scene, view, a.ee, q1, seed=attempt.seed, exclude=exclude)
             order = [path.joints.index(j) for j in joints]
             path = JointPath(joints, path.waypoints[:, order])

@@ -316,7 +316,15 @@ class Traffic:
                         for i, v in zip(qadr, q, strict=True):
                             parked.qpos[i] = v
                         mujoco.mj_forward(model, parked)
-                        plan_base(scene, parked, a.ee, goal, seed=self.ex.seed, exclude=exclude)
+                        # what it carries stays behind in the view: no obstacle
+                        plan_base(
+                            scene,
+                            parked,
+                            a.ee,
+                            goal,
+                            seed=self.ex.seed,
+                            exclude=(*exclude, *carried),
+                        )
                     except MotionError:
                         if tried >= 20:
                             raise MotionError(
