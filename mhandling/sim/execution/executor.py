@@ -495,9 +495,13 @@ class Executor:
                     self.motions.add_retreat(task)
                 return task
             return self._start_move(item, k, step)
-        except MotionError as e:
+        except MotionError as e:  # not a motion: a grasp out of reach, persistent at once
             self.wait_since.pop(a.ee, None)
-            self._fail(item, k, str(e), None)
+            if k < 0:
+                self._fail(item, k, str(e), None)
+            else:
+                self.retrying.setdefault(a.ee, []).append(str(e))
+                self._failure(item, k, PERSISTENT, None)
             return self._skipped(item)
 
     def _start_move(self, item: Queued, k: int, step: Step) -> Task | None:
