@@ -238,7 +238,23 @@ class Traffic:
         (two robots swapping places: the one in the way parks aside first)."""
         if not error.cause.startswith("the goal pose"):
             return []
-        return [c for c in error.contacts if c != ee and (self.idle(c) or self.waits(c))]
+        return [
+            c
+            for c in error.contacts
+            if c != ee and (self.idle(c) or self.waits(c)) and not self.awaited(c)
+        ]
+
+    def awaited(self, ee: str) -> bool:
+        """Whether another end-effector has an action running, queued or still to dispatch
+        on an object that ``ee`` holds (an arm about to take it from its tray): then ``ee``
+        stays where it is."""
+        held = {o for o, h in self.ex.world.holders.items() if h.ee == ee}
+        if not held:
+            return False
+        actions = [t.action for t in self.ex.running.values()]
+        actions += [x.action for q in self.ex.queues.values() for x in q]
+        actions += [x.action for s in self.ex.dispatcher.streams for c in s for x in c]
+        return any(a.ee != ee and a.object in held for a in actions)
 
     def give_way(
         self,
