@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import mujoco
 import numpy as np
 
 from mhandling.plans.plan import Action, Step
@@ -103,6 +104,24 @@ class Motions:
         task.traj, task.qadr, task.delay = traj, qadr, task.duration
         task.duration += traj.duration
 
+    def plan_drive(
+        self,
+        view: mujoco.MjData,
+        ee: str,
+        goal: np.ndarray,
+        seed: int,
+        exclude: tuple[str, ...],
+    ) -> JointPath:
+        """:func:`plan_base` of ``ee`` to ``goal`` in ``view``, first keeping the other mobile
+        robots at a distance (:meth:`~mhandling.sim.execution.traffic.Traffic.keep_clear`),
+        else, when the floor leaves no such path, without."""
+        scene = self.ex.scene
+        try:
+            grow = self.ex.traffic.keep_clear(ee)
+            return plan_base(scene, view, ee, goal, seed=seed, exclude=exclude, grow=grow)
+        except MotionError:
+            return plan_base(scene, view, ee, goal, seed=seed, exclude=exclude)
+
     def start_move(self, a: Action, k: int, step: Step, t: float, attempt: Attempt) -> Task:
         """Start the move ``a`` (of step ``k``, ``step``) at ``t`` [s], planned as
         ``attempt`` says (its seed, an arm's planner).
@@ -150,7 +169,7 @@ class Motions:
             if not a.loaded:  # the object it goes to take will sit on its tray
                 exclude = (*exclude, a.object)
             try:
-                path = plan_base(self.ex.scene, view, a.ee, q1, seed=attempt.seed, exclude=exclude)
+                path = self.plan_drive(view, a.ee, q1, attempt.seed, exclude)
             except MotionError as e:
                 idle = self.ex.traffic.idle_blockers(a.ee, e)
                 if not idle:
@@ -165,7 +184,7 @@ class Motions:
                     self.ex.wait_since.pop(other, None)
                     # what it carries is parked with it, though the view leaves it behind
                     exclude += tuple(o for o, h in self.ex.world.holders.items() if h.ee == other)
-                path = plan_base(self.ex.scene, view, a.ee, q1, seed=attempt.seed, exclude=exclude)
+                path = self.plan_drive(view, a.ee, q1, attempt.seed, exclude)
             order = [path.joints.index(j) for j in joints]
             path = JointPath(joints, path.waypoints[:, order])
         else:

@@ -57,6 +57,9 @@ PARK_RANGE = 3.0
 PARK_DIRECTIONS = 16
 #: distance [m] the footprint rectangles of two mobile robots keep while one of them drives
 BASE_CLEARANCE = 0.03
+#: distance [m] a drive is first planned to keep from the other mobile robots where they stand
+#: (one cell of the 5 cm grid; without it when the floor leaves no such path)
+ROBOT_CLEARANCE = 0.05
 
 
 def base_joints(ee: str) -> list[str]:
@@ -150,6 +153,15 @@ class Traffic:
                 view.qpos[i] = v
         mujoco.mj_forward(self.ex.scene.model, view)
         return view, tuple(exclude)
+
+    def keep_clear(self, ee: str) -> dict[str, float]:
+        """Per other mobile robot, the distance [m] a drive of ``ee`` is first planned to keep
+        from where it stands (:data:`ROBOT_CLEARANCE`; tracking errors in dynamics)."""
+        return {
+            e: ROBOT_CLEARANCE
+            for e, info in self.ex.scene.end_effectors.items()
+            if e != ee and info.kind == "mobile"
+        }
 
     def footprint(self, ee: str) -> Footprint:
         """The footprint of mobile robot ``ee`` (computed once)."""

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -140,6 +140,7 @@ def plan_base(
     inflate: float = 0.0,
     z_band: tuple[float, float] | None = None,
     grid: OccupancyGrid | None = None,
+    grow: Mapping[str, float] | None = None,
 ) -> JointPath:
     """A collision-free path of mobile robot ``ee`` to ``goal_xyyaw`` = (x [m], y [m], yaw
     [rad]) over its joints ``E/base_x``, ``E/base_y``, ``E/base_yaw``.
@@ -167,7 +168,8 @@ def plan_base(
             above the tray is no obstacle. Give a taller band for a robot carrying a tall load
             (``(0.0, 1.0)`` covers a tray at 0.75 m with a 0.25 m object).
         grid: A grid made before (the robot itself must be left out of it; ``resolution``,
-            ``exclude``, ``inflate`` and ``z_band`` are then not used).
+            ``exclude``, ``inflate``, ``z_band`` and ``grow`` are then not used).
+        grow: Per entity, a safety distance [m] added around it alone (other mobile robots).
 
     Raises:
         MotionError: Not a mobile robot, start or goal overlapping obstacles (named) or
@@ -192,6 +194,7 @@ def plan_base(
             exclude=(ee, *exclude),
             inflate=inflate,
             z_band=z_band if z_band is not None else (0.0, height + BASE_HEADROOM),
+            grow=grow,
         )
     footprint = base_footprint(scene, data, ee, spacing=grid.resolution / math.sqrt(2))
     start = np.array([data.qpos[a] for a in adr], dtype=float)

@@ -8,7 +8,7 @@ rasterised into cells, each with the entity that occupies it. Units: metres.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -236,6 +236,7 @@ class OccupancyGrid:
         inflate: float = 0.0,
         z_band: tuple[float, float] = BASE_Z_BAND,
         margin: float = GRID_MARGIN,
+        grow: Mapping[str, float] | None = None,
     ) -> OccupancyGrid:
         """The grid of ``scene`` with everything where ``data`` puts it.
 
@@ -248,6 +249,8 @@ class OccupancyGrid:
             inflate: Grow the occupied cells by this distance [m].
             z_band: Heights [m] a geom must reach into to count (the band the robot occupies).
             margin: Free floor [m] around the geometry on every side.
+            grow: Per entity, a distance [m] its cells are grown by besides ``inflate``
+                (other robots kept at a distance, the rest of the floor not).
         """
         if resolution <= 0:
             raise ValueError("resolution must be positive")
@@ -293,6 +296,13 @@ class OccupancyGrid:
             own = owner[i0:i1, j0:j1]
             own[hit & (own == 0)] = k
             occupied[i0:i1, j0:j1] |= hit
+        for name, distance in (grow or {}).items():
+            if name not in entities or distance <= 0:
+                continue
+            mine = owner == entities.index(name) + 1
+            grown, _ = _dilate(mine, np.where(mine, owner, 0), distance / resolution)
+            owner[grown & (owner == 0)] = entities.index(name) + 1
+            occupied |= grown
         if inflate > 0:
             occupied, owner = _dilate(occupied, owner, inflate / resolution)
         return cls((float(lo[0]), float(lo[1])), float(resolution), occupied, owner,
