@@ -36,6 +36,8 @@ SAME_Q = 1e-4
 #: base moves shorter than this [m or rad] go straight, unplanned (a robot that drifted off
 #: its pose in dynamics may overlap what stands beside it at the start)
 NUDGE = 0.01
+#: seeds a drive is planned with until its heading does not wind a full turn
+UNWIND_TRIES = 4
 #: motion errors that a move waits out when only movers cause them (:meth:`Motions.blocked`)
 BLOCKED_CAUSES = ("the goal", "the start pose")
 
@@ -114,13 +116,28 @@ class Motions:
     ) -> JointPath:
         """:func:`plan_base` of ``ee`` to ``goal`` in ``view``, first keeping the other mobile
         robots at a distance (:meth:`~mhandling.sim.execution.traffic.Traffic.keep_clear`),
-        else, when the floor leaves no such path, without."""
+        else, when the floor leaves no such path, without; planned again with the next seeds
+        (:data:`UNWIND_TRIES` in all) while its heading winds a full turn or more, which a
+        yaw actuator's finite range clips in dynamics (the first path found when all do)."""
         scene = self.ex.scene
-        try:
-            grow = self.ex.traffic.keep_clear(ee)
-            return plan_base(scene, view, ee, goal, seed=seed, exclude=exclude, grow=grow)
-        except MotionError:
-            return plan_base(scene, view, ee, goal, seed=seed, exclude=exclude)
+        grow: dict[str, float] | None = self.ex.traffic.keep_clear(ee)
+        path = None
+        for k in range(UNWIND_TRIES):
+            try:
+                found = plan_base(scene, view, ee, goal, seed=seed + k, exclude=exclude, grow=grow)
+            except MotionError:
+                if path is not None:
+                    return path  # wound, but found
+                if grow is None:
+                    raise
+                grow = None  # no path keeps the distance: plan without it
+                found = plan_base(scene, view, ee, goal, seed=seed + k, exclude=exclude)
+            path = path or found
+            turn = math.remainder(float(goal[2] - found.waypoints[0, 2]), 2 * math.pi)
+            if abs(found.waypoints[-1, 2] - found.waypoints[0, 2] - turn) < math.pi:
+                return found  # not wound (a yaw actuator's range is finite, in dynamics)
+        assert path is not None  # UNWIND_TRIES >= 1
+        return path
 
     def start_move(self, a: Action, k: int, step: Step, t: float, attempt: Attempt) -> Task:
         """Start the move ``a`` (of step ``k``, ``step``) at ``t`` [s], planned as

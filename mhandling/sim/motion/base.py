@@ -235,6 +235,16 @@ def plan_base(
         w[0] = start
         for k in range(1, len(w)):  # unwrap: each segment turns the short way
             w[k, 2] = w[k - 1, 2] + _wrap(float(w[k, 2] - w[k - 1, 2]))
+        turn = _wrap(float(goal[2] - start[2]))
+        if abs(w[-1, 2] - (start[2] + turn)) > 1e-9:  # wound by a full turn or more
+            # the heading turned the short way in proportion to the distance driven, if free
+            # (a yaw actuator's range is finite, in dynamics)
+            length = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(w[:, :2], axis=0).T))))
+            frac = length / length[-1] if length[-1] > 0 else np.linspace(0.0, 1.0, len(w))
+            even = w.copy()
+            even[:, 2] = start[2] + frac * turn
+            if all(segment_ok(even[k - 1], even[k]) for k in range(1, len(even))):
+                w = even
         return JointPath(joints, w, how, time.perf_counter() - started, calls[0])
 
     if segment_ok(start, goal):
