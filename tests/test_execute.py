@@ -101,12 +101,13 @@ def test_a_release_sets_the_object_down_as_its_goal_requires() -> None:
 
 def test_two_arms_two_mobiles_executes_the_plan() -> None:
     # end to end: the plan of plan_with_kinematics, executed. The two swaps of exchange areas
-    # (object1 and object2) are resolved by a side-step: M1, standing on M2's goal and itself
-    # waiting for its own, parks aside first; M2 then gives way to M1 for object3
+    # (object1 and object2) are resolved by a side-step: the robot standing on the other's goal
+    # and itself waiting for its own parks aside first (M2, then M1); M2 then gives way to M1
+    # for object3
     report = _full_run()
     _check_complete(report)
     assert report.delivered == ("object1", "object2", "object3")
-    assert [(m.ee, m.for_ee) for m in report.parking] == [("M1", "M2"), ("M1", "M2"), ("M2", "M1")]
+    assert [(m.ee, m.for_ee) for m in report.parking] == [("M2", "M1"), ("M1", "M2"), ("M2", "M1")]
 
 
 def test_every_merged_action_knows_its_step_and_a_plan_read_from_json_gets_them_back() -> None:

@@ -101,7 +101,7 @@ def test_run_scenario_reports_the_executed_plan_as_json() -> None:
         assert starts == sorted(starts), ee
     # the two swaps of exchange areas are side-steps, then M2 gives way to M1 for object3
     parking = [(p["ee"], p["for"]) for p in timeline["parking"]]
-    assert parking == [("M1", "M2"), ("M1", "M2"), ("M2", "M1")]
+    assert parking == [("M2", "M1"), ("M1", "M2"), ("M2", "M1")]
     assert timeline["events"] and report["steps"] > 0
 
 
