@@ -18,10 +18,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import mujoco
 import numpy as np
 
 from mhandling.options import Dispatch
 from mhandling.plans.plan import Action, Step
+from mhandling.sim.execution.retries import Attempt
 from mhandling.sim.execution.tasks import Task
 from mhandling.sim.execution.traffic import base_joints
 from mhandling.sim.motion.arm import plan_arm
@@ -39,6 +41,8 @@ SAME_Q = 1e-4
 #: base moves shorter than this [m or rad] go straight, unplanned (a robot that drifted off
 #: its pose in dynamics may overlap what stands beside it at the start)
 NUDGE = 0.01
+#: seeds a drive is planned with until its heading does not wind a full turn
+UNWIND_TRIES = 4
 #: motion errors that a move waits out when only movers cause them (:meth:`Motions.blocked`)
 BLOCKED_CAUSES = ("the goal", "the start pose")
 
@@ -110,7 +114,46 @@ class Motions:
         task.traj, task.qadr, task.delay = traj, qadr, task.duration
         task.duration += traj.duration
 
-    def start_move(self, a: Action, k: int, step: Step, t: float, group: int = -1) -> Task:
+    def plan_drive(
+        self,
+        view: mujoco.MjData,
+        ee: str,
+        goal: np.ndarray,
+        seed: int,
+        exclude: tuple[str, ...],
+    ) -> JointPath:
+        """:func:`plan_base` of ``ee`` to ``goal`` in ``view``, first keeping the other mobile
+        robots at a distance (:meth:`~mhandling.sim.execution.traffic.Traffic.keep_clear`),
+        else, when the floor leaves no such path, without; planned again with the next seeds
+        (:data:`UNWIND_TRIES` in all) while its heading winds a full turn or more, which a
+        yaw actuator's finite range clips in dynamics (the first path found when all do)."""
+        scene = self.ex.scene
+        grow: dict[str, float] | None = self.ex.traffic.keep_clear(ee)
+        path = None
+        for k in range(UNWIND_TRIES):
+            try:
+                found = plan_base(scene, view, ee, goal, seed=seed + k, exclude=exclude, grow=grow)
+            except MotionError:
+                if path is not None:
+                    return path  # wound, but found
+                if grow is None:
+                    raise
+                grow = None  # no path keeps the distance: plan without it
+                found = plan_base(scene, view, ee, goal, seed=seed + k, exclude=exclude)
+            path = path or found
+            turn = math.remainder(float(goal[2] - found.waypoints[0, 2]), 2 * math.pi)
+            if abs(found.waypoints[-1, 2] - found.waypoints[0, 2] - turn) < math.pi:
+                return found  # not wound (a yaw actuator's range is finite, in dynamics)
+        assert path is not None  # UNWIND_TRIES >= 1
+        return path
+
+    def start_move(self, a: Action, k: int, step: Step, t: float, attempt: Attempt) -> Task:
+        """Start the move ``a`` (of step ``k``, ``step``) at ``t`` [s], planned as
+        ``attempt`` says (its seed, an arm's planner).
+
+        Raises:
+            MotionError: The motion cannot be planned (or must wait, :meth:`blocked`).
+        """
         conv = self.ex._conv(a.object, k)
         if not conv.ok:
             raise MotionError(a.ee, f"step not convertible: {conv.reason}")
@@ -146,7 +189,8 @@ class Motions:
                 q1,
                 q_start=q0,
                 validity=validity,
-                seed=self.ex.seed,
+                seed=attempt.seed,
+                planner=attempt.arm_planner,
             )
             path = JointPath(joints, path.waypoints)
             valid = validity.segment_valid
@@ -154,12 +198,11 @@ class Motions:
             path = JointPath(joints, np.vstack([q0, q1]))  # a nudge into place, no planning
         elif set(joints) == set(base_joints(a.ee)):
             q1 = np.array([q1[joints.index(j)] for j in base_joints(a.ee)])
-            self.ex.traffic.check_heading(a.ee, q1)
-            view, exclude = self.ex.traffic.base_view(a.ee, group)
+            view, exclude = self.ex.traffic.base_view(a.ee)
             if not a.loaded:  # the object it goes to take will sit on its tray
                 exclude = (*exclude, a.object)
             try:
-                path = plan_base(self.ex.scene, view, a.ee, q1, seed=self.ex.seed, exclude=exclude)
+                path = self.plan_drive(view, a.ee, q1, attempt.seed, exclude)
             except MotionError as e:
                 idle = self.ex.traffic.idle_blockers(a.ee, e)
                 if not idle:
@@ -168,13 +211,18 @@ class Motions:
                     try:
                         t = max(t, self.ex.traffic.give_way(other, a, q1, view, exclude, t))
                     except MotionError as parking:
+                        if not self.ex.traffic.idle(other):
+                            raise e from None  # it waits on: the other may give way instead
                         if self.ex.dispatch != Dispatch.TIMELINE:
                             raise
                         # no parking pose for now (an arm over the idle robot, say): the move
                         # waits and tries again, as for any goal taken by a robot
                         why = f"{e.cause}, and {parking}"
                         raise MotionError(a.ee, why, e.contacts) from None
-                path = plan_base(self.ex.scene, view, a.ee, q1, seed=self.ex.seed, exclude=exclude)
+                    self.ex.wait_since.pop(other, None)
+                    # what it carries is parked with it, though the view leaves it behind
+                    exclude += tuple(o for o, h in self.ex.world.holders.items() if h.ee == other)
+                path = self.plan_drive(view, a.ee, q1, attempt.seed, exclude)
             order = [path.joints.index(j) for j in joints]
             back = [joints.index(j) for j in path.joints]
             path = JointPath(joints, path.waypoints[:, order])
@@ -189,5 +237,5 @@ class Motions:
             path = JointPath(joints, np.vstack([q0, q1]))
         traj = time_optimal(path, valid=valid)
         if set(joints) == set(base_joints(a.ee)):
-            self.ex.traffic.check_crossing(a.ee, traj, qadr)
+            self.ex.traffic.check_timed(a.ee, traj, t)
         return Task(a, k, t, traj.duration, traj, qadr)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -59,6 +59,16 @@ class Footprint:
         """Largest distance of a point of the rectangle from the base origin [m]."""
         return float(np.max(np.linalg.norm(self.points, axis=1)))
 
+    def corners(self, poses: np.ndarray, grow: float = 0.0) -> np.ndarray:
+        """The rectangle's corners in the world, grown by ``grow`` [m] on every side, for
+        each base pose ``(x, y, yaw)`` of ``poses`` (shape ``(n, 3)``): shape ``(n, 4, 2)``."""
+        lo, hi = np.array(self.lo) - grow, np.array(self.hi) + grow
+        local = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        x = poses[:, None, 0] + c[:, None] * local[None, :, 0] - s[:, None] * local[None, :, 1]
+        y = poses[:, None, 1] + s[:, None] * local[None, :, 0] + c[:, None] * local[None, :, 1]
+        return np.stack((x, y), axis=-1)
+
     def at(self, x: float, y: float, yaw: float) -> np.ndarray:
         """The test points in the world with the base at ``(x, y, yaw)`` [m, rad]."""
         c, s = math.cos(yaw), math.sin(yaw)
@@ -99,6 +109,19 @@ def base_footprint(scene: Scene, data: mujoco.MjData, ee: str, *, spacing: float
     )
 
 
+def rectangles_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Whether the rectangles ``a[k]`` and ``b[k]`` (corners in order, shape ``(n, 4, 2)``
+    each, as :meth:`Footprint.corners` gives them) overlap, per ``k``: shape ``(n,)``
+    (separating axis test on the four edge directions)."""
+    axes = np.concatenate(
+        (a[:, 1:3] - a[:, 0:2], b[:, 1:3] - b[:, 0:2]), axis=1
+    )  # (n, 4, 2): two edge directions of each
+    pa = np.einsum("ncd,nkd->nkc", a, axes)
+    pb = np.einsum("ncd,nkd->nkc", b, axes)
+    apart = (pa.max(axis=2) < pb.min(axis=2)) | (pb.max(axis=2) < pa.min(axis=2))
+    return np.asarray(~apart.any(axis=1))
+
+
 def _wrap(angle: float) -> float:
     """``angle`` [rad] brought into ``[-pi, pi)``."""
     return (angle + math.pi) % (2 * math.pi) - math.pi
@@ -121,6 +144,7 @@ class BaseValidity:
         inflate: float = 0.0,
         z_band: tuple[float, float] | None = None,
         grid: OccupancyGrid | None = None,
+        grow: Mapping[str, float] | None = None,
     ) -> None:
         if grid is None:
             spacing = resolution / math.sqrt(2)
@@ -132,6 +156,7 @@ class BaseValidity:
                 exclude=(ee, *exclude),
                 inflate=inflate,
                 z_band=z_band if z_band is not None else (0.0, height + BASE_HEADROOM),
+                grow=grow,
             )
         self.grid = grid
         self.footprint = base_footprint(scene, data, ee, spacing=grid.resolution / math.sqrt(2))
@@ -177,6 +202,7 @@ def plan_base(
     inflate: float = 0.0,
     z_band: tuple[float, float] | None = None,
     grid: OccupancyGrid | None = None,
+    grow: Mapping[str, float] | None = None,
 ) -> JointPath:
     """A collision-free path of mobile robot ``ee`` to ``goal_xyyaw`` = (x [m], y [m], yaw
     [rad]) over its joints ``E/base_x``, ``E/base_y``, ``E/base_yaw``.
@@ -204,7 +230,8 @@ def plan_base(
             above the tray is no obstacle. Give a taller band for a robot carrying a tall load
             (``(0.0, 1.0)`` covers a tray at 0.75 m with a 0.25 m object).
         grid: A grid made before (the robot itself must be left out of it; ``resolution``,
-            ``exclude``, ``inflate`` and ``z_band`` are then not used).
+            ``exclude``, ``inflate``, ``z_band`` and ``grow`` are then not used).
+        grow: Per entity, a safety distance [m] added around it alone (other mobile robots).
 
     Raises:
         MotionError: Not a mobile robot, start or goal overlapping obstacles (named) or
@@ -228,6 +255,7 @@ def plan_base(
         inflate=inflate,
         z_band=z_band,
         grid=grid,
+        grow=grow,
     )
     grid, footprint, pose_ok, segment_ok = (
         check.grid,
@@ -255,6 +283,16 @@ def plan_base(
         w[0] = start
         for k in range(1, len(w)):  # unwrap: each segment turns the short way
             w[k, 2] = w[k - 1, 2] + _wrap(float(w[k, 2] - w[k - 1, 2]))
+        turn = _wrap(float(goal[2] - start[2]))
+        if abs(w[-1, 2] - (start[2] + turn)) > 1e-9:  # wound by a full turn or more
+            # the heading turned the short way in proportion to the distance driven, if free
+            # (a yaw actuator's range is finite, in dynamics)
+            length = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(w[:, :2], axis=0).T))))
+            frac = length / length[-1] if length[-1] > 0 else np.linspace(0.0, 1.0, len(w))
+            even = w.copy()
+            even[:, 2] = start[2] + frac * turn
+            if all(segment_ok(even[k - 1], even[k]) for k in range(1, len(even))):
+                w = even
         return JointPath(joints, w, how, time.perf_counter() - started, calls[0])
 
     if segment_ok(start, goal):
