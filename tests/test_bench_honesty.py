@@ -119,7 +119,7 @@ def test_a_ratio_above_the_target_is_missed() -> None:
 
 def test_run_case_reports_an_executed_run() -> None:
     sc = load_bundled("dual_arm_table")
-    row = run_case(Case("dual_arm_table", sc, "kinematic", 0), {})
+    row = run_case(Case("dual_arm_table", sc, "kinematic", 0))
     assert row["objects"] == 3 and row["delivered"] == 3 and row["collisions"] == 0
     assert row["executed"] > 0 and row["ratio"] == pytest.approx(row["executed"] / row["planned"])
 

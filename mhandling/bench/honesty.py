@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 from rich.console import Console
 from rich.table import Table
 
-from mhandling.options import RUN_MODES, Mode
+from mhandling.options import RUN_MODES, Dispatch, Durations, Mode
 
 if TYPE_CHECKING:
     from mhandling.io.scenario import Scenario
@@ -56,14 +56,16 @@ def perturbed(scenario: Scenario, seed: int, spread: float = SPREAD) -> Scenario
 
 @dataclass(frozen=True)
 class Case:
-    """One run of the benchmark: a scenario (perturbed when ``perturbation`` is set), a mode
-    and a motion seed."""
+    """One run of the benchmark: a scenario (perturbed when ``perturbation`` is set), a mode,
+    a motion seed, and how the run plans and dispatches (the run's defaults)."""
 
     name: str
     scenario: Scenario
     mode: str
     seed: int
     perturbation: int | None = None
+    durations: str = Durations.MOTION
+    dispatch: str = Dispatch.TIMELINE
 
 
 def cases(
@@ -71,14 +73,22 @@ def cases(
     modes: Sequence[str],
     seeds: Sequence[int],
     perturbations: int,
+    *,
+    durations: str = Durations.MOTION,
+    dispatch: str = Dispatch.TIMELINE,
 ) -> list[Case]:
     """The runs of :func:`bench_honesty`: every scenario in every mode on every seed, then
     ``perturbations`` perturbed variants of every scenario (kinematic, seed 0)."""
-    out = [Case(n, sc, m, s) for n, sc in scenarios.items() for m in modes for s in seeds]
+    out = [
+        Case(n, sc, m, s, None, durations, dispatch)
+        for n, sc in scenarios.items()
+        for m in modes
+        for s in seeds
+    ]
     for n, sc in scenarios.items():
         for i in range(perturbations):
             p = PERTURB_SEED + i
-            out.append(Case(n, perturbed(sc, p), Mode.KINEMATIC, 0, p))
+            out.append(Case(n, perturbed(sc, p), Mode.KINEMATIC, 0, p, durations, dispatch))
     return out
 
 
@@ -86,7 +96,7 @@ def cases(
 _PLANS: dict[str, KinematicPlan] = {}
 
 
-def run_case(case: Case, options: Mapping[str, Any]) -> dict[str, Any]:
+def run_case(case: Case) -> dict[str, Any]:
     """Plan ``case``'s scenario (once per process), execute it and return its row:
     ``scenario``, ``mode``, ``seed``, ``perturbation``, ``planned`` and ``executed``
     makespans [s], ``ratio``, ``delivered``, ``objects``, ``collisions`` and
@@ -95,11 +105,11 @@ def run_case(case: Case, options: Mapping[str, Any]) -> dict[str, Any]:
     from mhandling.sim.render import ensure_gl
 
     ensure_gl()
-    key = case.scenario.name
+    key = f"{case.scenario.name}/{case.durations}"
     if key not in _PLANS:
-        _PLANS[key] = plan_with_kinematics(case.scenario)
+        _PLANS[key] = plan_with_kinematics(case.scenario, durations=case.durations)
     planned = _PLANS[key]
-    report = execute_plan(case.scenario, planned, case.mode, seed=case.seed, **options)
+    report = execute_plan(case.scenario, planned, case.mode, seed=case.seed, dispatch=case.dispatch)
     plan_ms, run_ms = report["planned_makespan"] or 0.0, report["executed_makespan"] or 0.0
     return {
         "scenario": case.name,
@@ -238,28 +248,28 @@ def bench_honesty(
     seeds: Sequence[int] = range(10),
     perturbations: int = 3,
     jobs: int | None = None,
-    options: Mapping[str, Any] | None = None,
+    durations: str = Durations.MOTION,
+    dispatch: str = Dispatch.TIMELINE,
     console: Console | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[list[dict[str, Any]], list[Target]]:
-    """Run :func:`cases` (``jobs`` processes, default one per core; ``options`` go to
-    :func:`~mhandling.pipeline.execute_plan`), print :func:`honesty_table` and
+    """Run :func:`cases` (``jobs`` processes, default one per core; plans with
+    ``durations``, runs with ``dispatch``), print :func:`honesty_table` and
     :func:`targets_table`, and return the rows and the targets. ``progress(done, total)`` is
     called after each run."""
     from mhandling.sim.execution.executor import WAIT_LIMIT
 
-    todo = cases(scenarios, modes, seeds, perturbations)
-    opts = dict(options or {})
+    todo = cases(scenarios, modes, seeds, perturbations, durations=durations, dispatch=dispatch)
     jobs = max(1, jobs if jobs is not None else (os.cpu_count() or 1))
     rows: list[dict[str, Any]] = []
     if jobs == 1:
         for case in todo:
-            rows.append(run_case(case, opts))
+            rows.append(run_case(case))
             if progress is not None:
                 progress(len(rows), len(todo))
     else:
         with ProcessPoolExecutor(jobs) as pool:
-            for row in pool.map(run_case, todo, [opts] * len(todo)):
+            for row in pool.map(run_case, todo):
                 rows.append(row)
                 if progress is not None:
                     progress(len(rows), len(todo))

@@ -142,6 +142,12 @@ def bench_honesty_cmd(
     json_out: Annotated[
         Path | None, typer.Option("--json", help="Write the rows and targets as JSON.")
     ] = None,
+    durations: Annotated[
+        str, typer.Option(help="motion or nominal (as mhandling run).")
+    ] = "motion",
+    dispatch: Annotated[
+        str, typer.Option(help="timeline, commands or dependencies (as mhandling run).")
+    ] = "timeline",
     quick: Annotated[
         bool, typer.Option(help="Seed 0, kinematic mode, one perturbation (a smoke run).")
     ] = False,
@@ -155,8 +161,10 @@ def bench_honesty_cmd(
 
     from mhandling.bench.honesty import bench_honesty
     from mhandling.io.resources import bundled_scenarios
-    from mhandling.options import RUN_MODES, Mode
+    from mhandling.options import RUN_MODES, Dispatch, Durations, Mode
 
+    check_choice(durations, Durations, "--durations")
+    check_choice(dispatch, Dispatch, "--dispatch")
     modes = tuple(mode or ((Mode.KINEMATIC,) if quick else RUN_MODES))
     for m in modes:
         check_choice(m, Mode, "--mode", RUN_MODES)
@@ -175,6 +183,8 @@ def bench_honesty_cmd(
             seeds=range(1 if quick else seeds),
             perturbations=min(perturb, 1) if quick else perturb,
             jobs=jobs,
+            durations=durations,
+            dispatch=dispatch,
             console=console,
             progress=show,
         )

@@ -103,7 +103,8 @@ def timeline_nodes(
     - the actions of its object in an earlier step, or in its own step's approach when it is a
       transfer, that the plan ends before it starts;
     - the actions of other end-effectors in its workspace, in earlier commands: on other
-      objects those that the plan ends before it starts, on its object those of earlier steps
+      objects those that the plan ends before it starts (a move: before it arrives), on its
+      object those of earlier steps
       (a robot does not come before the plan's previous user of the place has done, and
       a taker not before the giver of the previous step has let go and drawn back);
     - for the empty approach of an arm of ``arms`` to a hand-over from another arm: that arm's
@@ -129,12 +130,14 @@ def timeline_nodes(
         a, phase = q.action, _phase(q)
         same = by_object[a.object]
         deps = {b.uid for b in same if _phase(b) < phase and b.action.end <= a.start + TIME_TOL}
+        # a move waits for the earlier users that the plan has done before it arrives
+        until = a.end if a.type is MOVE else a.start
         deps |= {
             b.uid
             for b in by_ws[a.workspace]
             if b.uid < q.uid
             and b.action.ee != a.ee
-            and (b.k < q.k if b.action.object == a.object else b.action.end <= a.start + TIME_TOL)
+            and (b.k < q.k if b.action.object == a.object else b.action.end <= until + TIME_TOL)
         }
         partner = -1
         if a.type is not ActionType.MOVE:
