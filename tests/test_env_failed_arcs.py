@@ -39,6 +39,13 @@ def _action(env: HandlingEnv, obj: str, source: str, target: str) -> int:
     )
 
 
+def test_motion_durations_mask_an_arc_whose_conversion_fails() -> None:
+    env = HandlingEnv("two_arms_two_mobiles", mode="kinematic")
+    env.reset(seed=0)
+    env.step(env.wait_action)  # the objects are released at 1 s
+    assert not env.action_masks()[_action(env, *BEHIND)]
+
+
 def test_a_single_step_blocked_by_objects_nobody_handles_fails_at_once() -> None:
     scene = build_scene(load_scenario(bundled_scenarios()["two_arms_two_mobiles"]))
     ex = Executor(scene, replan=False)
@@ -54,7 +61,9 @@ def test_a_single_step_blocked_by_objects_nobody_handles_fails_at_once() -> None
 
 
 def test_a_failed_arc_is_masked_and_refused_until_another_arc_ends() -> None:
-    env = HandlingEnv("two_arms_two_mobiles", mode="kinematic")
+    # nominal durations: with motion durations the arc's failed conversion drops it from the
+    # start, and this is about an arc that fails while it runs
+    env = HandlingEnv("two_arms_two_mobiles", mode="kinematic", durations="nominal")
     env.reset(seed=0)
     env.step(env.wait_action)  # the objects are released at 1 s
     k = _action(env, *BEHIND)
@@ -76,7 +85,7 @@ def test_a_failed_arc_is_masked_and_refused_until_another_arc_ends() -> None:
 def test_an_episode_ended_after_a_failed_motion_says_why_in_its_last_info() -> None:
     """The left arm's side grasp of object3 hits the objects in front (a motion error, not an
     injected one); the step limit comes before any other arc has ended."""
-    env = HandlingEnv("two_arms_two_mobiles", mode="kinematic", max_steps=4)
+    env = HandlingEnv("two_arms_two_mobiles", mode="kinematic", max_steps=4, durations="nominal")
     env.reset(seed=0)
     env.step(env.wait_action)  # the objects are released at 1 s
     env.step(_action(env, *BEHIND))
