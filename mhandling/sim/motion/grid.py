@@ -24,6 +24,9 @@ BASE_Z_BAND: tuple[float, float] = (0.0, 1.0)
 
 #: free floor [m] added around the scene's geometry on every side of an occupancy grid
 GRID_MARGIN = 1.0
+#: fraction of a cell by which a point on a cell boundary is taken into the upper cell (floating
+#: point: the same point then lies in the same cell for every origin on the lattice)
+ON_BOUNDARY = 1e-9
 
 
 def geom_corners(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> np.ndarray:
@@ -310,8 +313,10 @@ class OccupancyGrid:
 
     def cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Cell indices ``(i, j)`` of points ``xy`` (shape ``(m, 2)``) [m] and whether each
-        lies inside the grid."""
-        ij = np.floor((xy - np.asarray(self.origin)) / self.resolution).astype(int)
+        lies inside the grid. A point on a cell boundary (to :data:`ON_BOUNDARY` of a cell)
+        belongs to the upper cell, whatever the grid's origin: where other robots stand, which
+        sets the grid's extent, does not change which cells a footprint covers."""
+        ij = np.floor((xy - np.asarray(self.origin)) / self.resolution + ON_BOUNDARY).astype(int)
         i, j = ij[:, 0], ij[:, 1]
         nx, ny = self.shape
         inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
