@@ -465,7 +465,8 @@ class Executor:
         partner = step.target.ee if step.source.ee == a.ee else step.source.ee
         other = self.running.get(partner)
         if other is not None and other.action.type is ActionType.MOVE and other.traj is not None:
-            return True
+            # a mobile robot driving in to this hand-over: the arm moves in on time, checked
+            return self.traffic.partner_drive(a, k) is None
         # the partner has yet to bring the object in (its move waits): so does the arm
         if self.scene.end_effectors[partner].active:
             return False

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
-from mhandling.options import Dispatch
+from mhandling.options import TIME_TOL, Dispatch
 from mhandling.plans.plan import Action, Step
 from mhandling.sim.execution.retries import Attempt
 from mhandling.sim.execution.tasks import Task
@@ -29,7 +29,7 @@ from mhandling.sim.execution.traffic import base_joints
 from mhandling.sim.motion.arm import plan_arm
 from mhandling.sim.motion.base import BaseValidity, plan_base
 from mhandling.sim.motion.errors import MotionError
-from mhandling.sim.motion.paths import JointPath
+from mhandling.sim.motion.paths import JointPath, Trajectory
 from mhandling.sim.motion.timing import time_optimal
 from mhandling.sim.motion.validity import ArmValidity
 
@@ -174,17 +174,20 @@ class Motions:
         if info.active and not holds:  # physics: the fingers pass through
             self.ex.world.approach(a.object, a.ee)
         valid: Callable[[np.ndarray, np.ndarray], bool] | None = None  # of the timed motion
+        drive = self.ex.traffic.partner_drive(a, k) if info.active else None
         if info.active:
+            # moving in while the partner drives in: planned where it will stand, timed below
+            where = self.ex.world.data if drive is None else self.ex.traffic.arrival_view(drive)
             validity = ArmValidity(
                 self.ex.scene,
-                self.ex.world.data,
+                where,
                 a.ee,
                 held_object=a.object if holds else None,
                 take_object=None if holds else a.object,
             )
             path = plan_arm(
                 self.ex.scene,
-                self.ex.world.data,
+                where,
                 a.ee,
                 q1,
                 q_start=q0,
@@ -236,6 +239,23 @@ class Motions:
         else:
             path = JointPath(joints, np.vstack([q0, q1]))
         traj = time_optimal(path, valid=valid)
+        if drive is not None:
+            self.ex.traffic.check_arm_timed(a, traj, qadr, drive, t)
         if set(joints) == set(base_joints(a.ee)):
-            self.ex.traffic.check_timed(a.ee, traj, t)
+            t = self._drive_start(a.ee, traj, t)
         return Task(a, k, t, traj.duration, traj, qadr)
+
+    def _drive_start(self, ee: str, traj: Trajectory, parked: float) -> float:
+        """When [s] a drive of ``ee`` along ``traj`` starts: now, when it meets no running
+        drive on the way (the robots that give way to it still parking), else once they are
+        parked at ``parked`` [s] (:meth:`~mhandling.sim.execution.traffic.Traffic.check_timed`
+        raises when it meets one even then)."""
+        now = self.ex.t
+        if parked > now + TIME_TOL:
+            try:
+                self.ex.traffic.check_timed(ee, traj, now)
+                return now
+            except MotionError:
+                pass
+        self.ex.traffic.check_timed(ee, traj, parked)
+        return parked

@@ -16,6 +16,7 @@ Times in seconds, lengths in metres, angles in radians.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -38,8 +39,10 @@ from mhandling.sim.motion.base import (
 from mhandling.sim.motion.errors import MotionError
 from mhandling.sim.motion.grid import OccupancyGrid
 from mhandling.sim.motion.paths import JointPath, Trajectory, time_parameterize
+from mhandling.sim.motion.timing import time_optimal
 from mhandling.sim.scene import names
 from mhandling.sim.scene.builder import geom_entity
+from mhandling.sim.worlds.kinematic import KinematicWorld, snapshot
 
 if TYPE_CHECKING:
     from mhandling.sim.execution.executor import Executor
@@ -55,11 +58,33 @@ PARK_STEP = 0.1
 PARK_RANGE = 3.0
 #: directions tried on each ring of the search
 PARK_DIRECTIONS = 16
+#: how much farther [m] than the nearest parking pose found the search goes on for a better one
+PARK_SPREAD = 0.6
+#: the parking poses compared at most (the one that costs least is taken)
+PARK_CHOICES = 8
+#: candidate poses tried before the search gives up, when none is found
+PARK_TRIES = 20
 #: distance [m] the footprint rectangles of two mobile robots keep while one of them drives
 BASE_CLEARANCE = 0.03
+#: an arm moving in while its mobile partner still drives keeps clear of the partner also where
+#: it would be this late [s] (tracking in dynamics lags the trajectory)
+ARM_DRIVE_LAG = 0.2
 #: distance [m] a drive is first planned to keep from the other mobile robots where they stand
 #: (one cell of the 5 cm grid; without it when the floor leaves no such path)
 ROBOT_CLEARANCE = 0.05
+
+
+@dataclass(frozen=True)
+class _Parking:
+    """A parking pose ``q`` = (x [m], y [m], yaw [rad]) that was tried: the parking motion ``traj``,
+    the scene with the robot parked there, and its ``cost``: first the time [s, to 0.1 s] of
+    the drive of the robot it gives way to (whose action the plan waits for), then the
+    parking motion's plus the robot's own way on, straight, to where it waits to go [s]."""
+
+    cost: tuple[float, float]
+    traj: Trajectory
+    parked: mujoco.MjData
+    q: np.ndarray
 
 
 def base_joints(ee: str) -> list[str]:
@@ -218,6 +243,77 @@ class Traffic:
                     (e,),
                 )
 
+    def partner_drive(self, a: Action, k: int) -> Task | None:
+        """The running drive of the mobile robot that arm move ``a`` (step ``k``) meets in
+        its workspace: the transfer partner bringing ``a``'s object there, or coming there to
+        take it; None when there is none (the arm waits for no drive)."""
+        step = self.ex.steps[a.object][k]
+        if not step.is_transition:
+            return None
+        partner = step.target.ee if step.source.ee == a.ee else step.source.ee
+        task = self.drive(partner)
+        if task is None or task.parking or task.traj is None:
+            return None
+        if task.action.object != a.object or task.action.workspace != a.workspace:
+            return None
+        return task
+
+    def _probe(self) -> KinematicWorld:
+        """A kinematic copy of the scene as it stands, carried objects following their
+        holders (to place robots where they will be)."""
+        return KinematicWorld(
+            self.ex.scene, snapshot(self.ex.scene, self.ex.world.data), dict(self.ex.world.holders)
+        )
+
+    def arrival_view(self, drive: Task) -> mujoco.MjData:
+        """The scene with the robot of ``drive`` where the drive ends, its load on it (an arm
+        moving in plans its path there)."""
+        assert drive.traj is not None
+        probe = self._probe()
+        probe.set_joints(drive.qadr, drive.traj.sample(drive.traj.duration), drive.traj.velocity(0))
+        probe.forward()
+        return probe.data
+
+    def check_arm_timed(
+        self, a: Action, traj: Trajectory, qadr: tuple[int, ...], drive: Task, start: float
+    ) -> None:
+        """Refuse arm move ``a`` along ``traj`` (joints at ``qadr``) from ``start`` [s] when,
+        before mobile robot ``drive`` is in place, the arm or what it holds touches that robot
+        or its load, sampled every control step with the robot on time and
+        :data:`ARM_DRIVE_LAG` late (where the drive ends, the path is planned: see
+        :meth:`arrival_view`).
+
+        Raises:
+            MotionError: "the goal pose is reached only across ..." naming the mobile robot
+                (so the move waits for it).
+        """
+        assert drive.traj is not None
+        probe = self._probe()
+        model, data = self.ex.scene.model, probe.data
+        holders = self.ex.world.holders
+        mine = {a.ee} | {o for o, h in holders.items() if h.ee == a.ee}
+        other = drive.action.ee
+        theirs = {other} | {o for o, h in holders.items() if h.ee == other}
+        zero = np.zeros(len(qadr))
+        for ts in np.arange(start, drive.end + 0.5 * self.ex.dt, self.ex.dt):
+            probe.set_joints(qadr, traj.sample(ts - start), zero)
+            for lag in (0.0, ARM_DRIVE_LAG):
+                s = ts - lag - drive.start - drive.delay
+                probe.set_joints(drive.qadr, drive.traj.sample(s), drive.traj.velocity(s))
+                probe.forward()
+                for i in range(data.ncon):
+                    c = data.contact[i]
+                    if c.dist >= 0.0:
+                        continue
+                    ea, eb = geom_entity(model, c.geom1), geom_entity(model, c.geom2)
+                    if (ea in mine and eb in theirs) or (eb in mine and ea in theirs):
+                        raise MotionError(
+                            a.ee,
+                            f"the goal pose is reached only across {other}'s drive "
+                            f"(they would meet in {ts - self.ex.t:.2f} s)",
+                            (other,),
+                        )
+
     def idle(self, ee: str) -> bool:
         """Whether mobile robot ``ee`` has no running and no queued action."""
         info = self.ex.scene.end_effectors.get(ee)
@@ -278,9 +374,13 @@ class Traffic:
         t: float,
     ) -> float:
         """Start the move of mobile robot ``ee`` (idle, or waiting for a spot itself) to a
-        parking pose out of the way of
-        ``a.ee``'s base motion to ``goal`` (see the module docstring), put it there in
-        ``view``, and return when it is parked [s].
+        parking pose out of the way of ``a.ee``'s base motion to ``goal`` (see the module
+        docstring), put it there in ``view``, and return when it is parked [s].
+
+        The poses are searched nearest first; of those found within :data:`PARK_SPREAD` of the
+        nearest (:data:`PARK_CHOICES` at most) the one is taken that lets ``a.ee`` drive
+        fastest, then that costs ``ee`` least (see :class:`_Parking`): a pose beside the way
+        rather than on it, so that the other drives straight past.
 
         Raises:
             MotionError: No parking pose found.
@@ -326,58 +426,108 @@ class Traffic:
             )
             return not bool(inside.any())
 
-        tried = 0
+        tried, feasible, best, nearest = 0, 0, None, math.inf
+        for r, x, y, yaw in self._park_poses(q0):
+            if r > nearest + PARK_SPREAD or feasible >= PARK_CHOICES:
+                break
+            p = fp.at(x, y, yaw)
+            if not (grid.free(p) and clear(p)):
+                continue
+            tried += 1
+            found = self._park_at(ee, a, goal, view, exclude, carried, grid, x, y, yaw, t)
+            if found is None:
+                if best is None and tried >= PARK_TRIES:
+                    raise MotionError(ee, f"no parking pose out of {a.ee}'s way ({tried} tried)")
+                continue
+            feasible, nearest = feasible + 1, min(nearest, r)
+            if best is None or found.cost < best.cost:
+                best = found
+        if best is None:
+            raise MotionError(ee, f"no parking pose out of {a.ee}'s way within {PARK_RANGE:g} m")
+        own = Action(ActionType.MOVE, ee, "", "", t, t)  # in no plan
+        task = Task(own, -1, t, best.traj.duration, best.traj, qadr, parking=True)
+        self.ex.running[ee] = task
+        view.qpos[:] = best.parked.qpos
+        mujoco.mj_forward(model, view)
+        move = ParkingMove(
+            ee,
+            a.ee,
+            t,
+            task.end,
+            (float(q0[0]), float(q0[1]), float(q0[2])),
+            (float(best.q[0]), float(best.q[1]), float(best.traj.sample(best.traj.duration)[2])),
+        )
+        self.parking.append(move)
+        self.ex._say(f"park {move}")
+        return task.end
+
+    @staticmethod
+    def _park_poses(q0: np.ndarray) -> Iterator[tuple[float, float, float, float]]:
+        """Candidate parking poses ``(r, x, y, yaw)`` around ``q0``, nearest first: rings
+        :data:`PARK_STEP` apart, :data:`PARK_DIRECTIONS` on each, three headings each."""
         for r in np.arange(PARK_STEP, PARK_RANGE + 1e-9, PARK_STEP):
             for d in range(PARK_DIRECTIONS):
                 ang = 2 * math.pi * d / PARK_DIRECTIONS
                 x, y = q0[0] + r * math.cos(ang), q0[1] + r * math.sin(ang)
                 for yaw in (q0[2], q0[2] + 0.5 * math.pi, q0[2] - 0.5 * math.pi):
-                    p = fp.at(x, y, yaw)
-                    if not (grid.free(p) and clear(p)):
-                        continue
-                    tried += 1
-                    q = np.array([x, y, yaw])
-                    try:
-                        path = plan_base(scene, view, ee, q, seed=self.ex.seed, grid=grid)
-                        parked = mujoco.MjData(model)
-                        parked.qpos[:] = view.qpos
-                        for i, v in zip(qadr, q, strict=True):
-                            parked.qpos[i] = v
-                        mujoco.mj_forward(model, parked)
-                        # what it carries stays behind in the view: no obstacle
-                        plan_base(
-                            scene,
-                            parked,
-                            a.ee,
-                            goal,
-                            seed=self.ex.seed,
-                            exclude=(*exclude, *carried),
-                        )
-                    except MotionError:
-                        if tried >= 20:
-                            raise MotionError(
-                                ee, f"no parking pose out of {a.ee}'s way ({tried} tried)"
-                            ) from None
-                        continue
-                    traj = time_parameterize(path)
-                    try:
-                        self.check_timed(ee, traj, t)
-                    except MotionError:
-                        continue
-                    own = Action(ActionType.MOVE, ee, "", "", t, t)  # in no plan
-                    task = Task(own, -1, t, traj.duration, traj, qadr, parking=True)
-                    self.ex.running[ee] = task
-                    view.qpos[:] = parked.qpos
-                    mujoco.mj_forward(model, view)
-                    move = ParkingMove(
-                        ee,
-                        a.ee,
-                        t,
-                        task.end,
-                        (float(q0[0]), float(q0[1]), float(q0[2])),
-                        (float(x), float(y), float(path.goal[2])),
-                    )
-                    self.parking.append(move)
-                    self.ex._say(f"park {move}")
-                    return task.end
-        raise MotionError(ee, f"no parking pose out of {a.ee}'s way within {PARK_RANGE:g} m")
+                    yield float(r), float(x), float(y), float(yaw)
+
+    def _park_at(
+        self,
+        ee: str,
+        a: Action,
+        goal: np.ndarray,
+        view: mujoco.MjData,
+        exclude: tuple[str, ...],
+        carried: tuple[str, ...],
+        grid: OccupancyGrid,
+        x: float,
+        y: float,
+        yaw: float,
+        t: float,
+    ) -> _Parking | None:
+        """Mobile robot ``ee`` parked at ``(x, y, yaw)`` out of the way of ``a.ee``'s drive to
+        ``goal`` (see :meth:`give_way`): its parking motion and what the pose costs, or None
+        when it cannot drive there, ``a.ee`` cannot drive past it, or the parking motion would
+        meet a running drive."""
+        scene, model = self.ex.scene, self.ex.scene.model
+        qadr = self.ex.motions.qadr(tuple(base_joints(ee)))
+        q = np.array([x, y, yaw])
+        try:
+            path = plan_base(scene, view, ee, q, seed=self.ex.seed, grid=grid)
+            parked = mujoco.MjData(model)
+            parked.qpos[:] = view.qpos
+            for i, v in zip(qadr, q, strict=True):
+                parked.qpos[i] = v
+            mujoco.mj_forward(model, parked)
+            # what it carries stays behind in the view: no obstacle
+            passing = plan_base(
+                scene, parked, a.ee, goal, seed=self.ex.seed, exclude=(*exclude, *carried)
+            )
+        except MotionError:
+            return None
+        traj = time_parameterize(path)
+        try:
+            self.check_timed(ee, traj, t)
+        except MotionError:
+            return None
+        drive = round(time_optimal(passing).duration, 1)
+        cost = (drive, traj.duration + self._onward(ee, path.goal))
+        return _Parking(cost, traj, parked, q)
+
+    def _onward(self, ee: str, parked: np.ndarray) -> float:
+        """Time [s] that mobile robot ``ee``, waiting for a drive of its own, needs from its
+        parking pose ``parked`` straight to that drive's goal (0 when it waits for none)."""
+        if not self.waits(ee):
+            return 0.0
+        head = self.ex.queues[ee][0]
+        conv = self.ex._conv(head.action.object, head.k)
+        try:
+            cfg = conv.config(ee)
+        except KeyError:
+            return 0.0
+        if set(cfg.joints) != set(base_joints(ee)):
+            return 0.0
+        to = np.array([cfg.q[list(cfg.joints).index(j)] for j in base_joints(ee)], dtype=float)
+        to[2] = parked[2] + math.remainder(to[2] - parked[2], 2 * math.pi)
+        return time_optimal(JointPath(tuple(base_joints(ee)), np.vstack([parked, to]))).duration
