@@ -337,6 +337,7 @@ def execute_plan(
                     "end": _num(m.end),
                     "from": [_num(v) for v in m.start_pose],
                     "to": [_num(v) for v in m.pose],
+                    "staging": m.staging,
                 }
                 for m in report.parking
             ],

@@ -105,7 +105,8 @@ def test_physics_mode_runs_the_arcs_in_dynamics() -> None:
     core = env.core
     done = [x for x in core.history if x.end <= core.t]
     assert len(done) >= 3 and all(x.end > x.start for x in done)
-    assert ex.state["object1"].ee == "M1"
+    # set on M1's tray (since the arm moves in while M1 still drives, it may be further on)
+    assert "M1" in [step.target.ee for step in ex.executed["object1"]]
     for i, name in enumerate(env.enumeration.objects):
         if not core.moving[i]:
             assert ex.state[name] == env.tables.state_of[core.state[i]]

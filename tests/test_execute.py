@@ -12,6 +12,7 @@ import pytest
 from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import Scenario, load_scenario
 from mhandling.pipeline import plan_with_kinematics
+from mhandling.plans.plan import ActionType
 from mhandling.sim.execution import traffic
 from mhandling.sim.execution.executor import (
     POS_TOLERANCE,
@@ -19,6 +20,7 @@ from mhandling.sim.execution.executor import (
     RunReport,
     execute_kinematic,
 )
+from mhandling.sim.execution.report import ExecutedAction
 
 
 @functools.cache
@@ -104,13 +106,38 @@ def test_a_release_sets_the_object_down_as_its_goal_requires() -> None:
 
 def test_two_arms_two_mobiles_executes_the_plan() -> None:
     # end to end: the plan of plan_with_kinematics, executed. The two swaps of exchange areas
-    # (object1 and object2) are resolved by a side-step: the robot standing on the other's goal
-    # and itself waiting for its own parks aside first (M2, then M1); M2 then gives way to M1
-    # for object3
+    # (object1 and object2) are resolved by staging: M2, idle, waits for its next move beside
+    # the exchange area that M1 stands on (off M1's way), and drives in once M1 has left; M2,
+    # done, then gives way to M1 for object3
     report = _full_run()
     _check_complete(report)
     assert report.delivered == ("object1", "object2", "object3")
-    assert [(m.ee, m.for_ee) for m in report.parking] == [("M2", "M1"), ("M1", "M2"), ("M2", "M1")]
+    moves = [(m.ee, m.for_ee, m.staging) for m in report.parking]
+    assert moves == [("M2", "M1", True), ("M2", "M1", True), ("M2", "M1", False)]
+    for m in report.parking[:2]:  # beside the exchange areas, not on the way between them
+        assert abs(m.pose[1]) > 0.6
+
+
+def test_an_arm_moves_in_while_its_mobile_partner_drives_in() -> None:
+    # KR goes to the right exchange area while M1 still brings object1 there (planned where
+    # M1 stops, checked against M1's drive at every control step): it starts before M1 arrives
+    # and nothing touches
+    report = _full_run()
+    assert report.collisions == ()
+
+    def executed(ee: str, loaded: bool) -> ExecutedAction:
+        return next(
+            x
+            for x in report.actions
+            if x.action.ee == ee
+            and x.action.object == "object1"
+            and x.action.workspace == "right_exchange"
+            and x.action.type is ActionType.MOVE
+            and x.action.loaded == loaded
+        )
+
+    kr, m1 = executed("KR", False), executed("M1", True)
+    assert kr.start < m1.end and kr.end > kr.start
 
 
 def test_every_merged_action_knows_its_step_and_a_plan_read_from_json_gets_them_back() -> None:

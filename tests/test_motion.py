@@ -305,6 +305,30 @@ def test_occupancy_grid_of_the_factory(scene: Scene) -> None:
     assert grid.free(np.array([[-1.5, 0.71]]))
 
 
+def test_a_point_on_a_cell_boundary_lies_in_the_same_cell_whatever_the_origin(
+    scene: Scene,
+) -> None:
+    # the grid's extent (so its origin) follows where the mobile robots stand: a footprint
+    # point on a cell boundary must not change cells with it (M2 parked aside once made its
+    # goal at the left exchange area overlap KL's pedestal, and the run deadlocked)
+    data = scene.data_at_home()
+    grid = OccupancyGrid.from_scene(scene, data, exclude=("M1",), z_band=(0.0, 0.8))
+    m2 = data.qpos[scene.model.jnt_qposadr[scene.model.joint("M2/base_y").id]]
+    assert m2 == 0.0
+    data.qpos[scene.model.jnt_qposadr[scene.model.joint("M2/base_y").id]] = -0.83
+    mujoco.mj_forward(scene.model, data)
+    moved = OccupancyGrid.from_scene(scene, data, exclude=("M1",), z_band=(0.0, 0.8))
+    assert moved.origin != grid.origin
+    r = grid.resolution
+    on_lines = np.array([[k * r, j * r] for k in range(-40, 41, 3) for j in range(-10, 11)])
+    for g in (grid, moved):
+        i, j, inside = g.cells(on_lines)
+        assert inside.all()
+        # the cell whose lower corner is the point itself
+        lower = np.column_stack((g.origin[0] + i * r, g.origin[1] + j * r))
+        assert np.allclose(lower, on_lines, atol=1e-9)
+
+
 def test_mobile_base_path_avoids_the_furniture(scene: Scene, crate_scene: Scene) -> None:
     data = scene.data_at_home()
     path = plan_base(scene, data, "M1", RIGHT_EXCHANGE, exclude=("M2",))

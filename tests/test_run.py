@@ -103,9 +103,10 @@ def test_run_scenario_reports_the_executed_plan_as_json() -> None:
     for ee in timeline["end_effectors"]:  # each end-effector runs its actions in order
         starts = [a["executed_start"] for a in actions if a["ee"] == ee]
         assert starts == sorted(starts), ee
-    # the two swaps of exchange areas are side-steps, then M2 gives way to M1 for object3
-    parking = [(p["ee"], p["for"]) for p in timeline["parking"]]
-    assert parking == [("M2", "M1"), ("M1", "M2"), ("M2", "M1")]
+    # the two swaps of exchange areas are resolved by M2 waiting beside M1's spot (staging),
+    # then M2 gives way to M1 for object3
+    parking = [(p["ee"], p["for"], p["staging"]) for p in timeline["parking"]]
+    assert parking == [("M2", "M1", True), ("M2", "M1", True), ("M2", "M1", False)]
     assert timeline["events"] and report["steps"] > 0
 
 

@@ -65,16 +65,18 @@ def test_a_drive_that_would_meet_another_robot_on_its_way_waits() -> None:
 def test_a_swap_of_exchange_areas_that_deadlocked_is_a_side_step() -> None:
     # with M2 10% slower the plan's moves fall into other commands: M1 and M2, each standing on
     # the other's goal, both waited (and, on main, waited 120 s, then the replans failed: 0 of
-    # 3 delivered). Now the one standing in the way, itself waiting for its spot, parks aside
+    # 3 delivered). Now the one that waits for the other's spot drives beside it first and
+    # waits there (staging), or, standing in the way and itself waiting, parks aside
     report = execute_kinematic(*_planned_slow())
     assert report.undelivered == ()
     assert report.collisions == ()
     assert report.replans == () and report.failures == ()
     assert report.executed_makespan < WAIT_LIMIT
-    swaps = [(m.ee, m.for_ee) for m in report.parking]
-    assert ("M2", "M1") in swaps and ("M1", "M2") in swaps
-    # each side-step is short: a parked robot drives on within seconds
-    assert all(m.end - m.start < 5.0 for m in report.parking)
+    swaps = {(m.ee, m.for_ee) for m in report.parking}
+    assert swaps & {("M2", "M1"), ("M1", "M2")}
+    assert any(m.staging for m in report.parking)
+    # each such move is short: at most a drive across the room (2.5 m, 6 s), no long wait
+    assert all(m.end - m.start < 6.5 for m in report.parking)
 
 
 def _planned_slow() -> tuple[Scene, Plan]:

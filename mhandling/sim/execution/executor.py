@@ -392,6 +392,9 @@ class Executor:
                 self.running[ee] = task
                 self._say(f"{'skip' if task.skipped else 'start'} {item.action}")
                 changed = True
+            for ee in order:  # an idle mobile robot drives near its next goal, if taken
+                if not self.scene.end_effectors[ee].active and self.traffic.stage(ee):
+                    changed = True
 
     def _completes_transfer(self, item: Queued) -> bool:
         """Whether ``item`` is the other half of a transfer already started (it must start

@@ -25,7 +25,7 @@ from mhandling.options import TIME_TOL, Dispatch
 from mhandling.plans.plan import Action, Step
 from mhandling.sim.execution.retries import Attempt
 from mhandling.sim.execution.tasks import Task
-from mhandling.sim.execution.traffic import base_joints
+from mhandling.sim.execution.traffic import NUDGE, base_joints
 from mhandling.sim.motion.arm import plan_arm
 from mhandling.sim.motion.base import BaseValidity, plan_base
 from mhandling.sim.motion.errors import MotionError
@@ -38,9 +38,6 @@ if TYPE_CHECKING:
 
 #: joint changes below this [rad or m] need no motion
 SAME_Q = 1e-4
-#: base moves shorter than this [m or rad] go straight, unplanned (a robot that drifted off
-#: its pose in dynamics may overlap what stands beside it at the start)
-NUDGE = 0.01
 #: seeds a drive is planned with until its heading does not wind a full turn
 UNWIND_TRIES = 4
 #: motion errors that a move waits out when only movers cause them (:meth:`Motions.blocked`)

@@ -61,16 +61,18 @@ class ObjectResult:
 
 @dataclass(frozen=True)
 class ParkingMove:
-    """An idle mobile robot's move out of another one's way
-    (:mod:`~mhandling.sim.execution.traffic`).
+    """An idle mobile robot's move out of another one's way, or towards its own next goal
+    while another one stands on it (:mod:`~mhandling.sim.execution.traffic`); in no plan.
 
     Attributes:
         ee: The idle mobile robot.
-        for_ee: The mobile robot whose goal it stood on.
+        for_ee: The mobile robot whose goal it stood on (``staging``: that stands on its
+            goal).
         start: When it started driving [s].
         end: When it was parked [s].
         start_pose: Its base ``(x [m], y [m], yaw [rad])`` before.
         pose: Its parking pose.
+        staging: Whether it drove near its own next goal to wait there.
     """
 
     ee: str
@@ -79,11 +81,17 @@ class ParkingMove:
     end: float
     start_pose: tuple[float, float, float]
     pose: tuple[float, float, float]
+    staging: bool = False
 
     def __str__(self) -> str:
         x, y, yaw = self.pose
+        what = (
+            f"waits near its goal, where {self.for_ee} stands"
+            if self.staging
+            else (f"gives way to {self.for_ee}")
+        )
         return (
-            f"{self.ee} gives way to {self.for_ee}: {self.start:.2f}-{self.end:.2f} s to "
+            f"{self.ee} {what}: {self.start:.2f}-{self.end:.2f} s to "
             f"({x:.2f} m, {y:.2f} m, {math.degrees(yaw):.0f}°)"
         )
 

@@ -16,14 +16,14 @@ Times in seconds, lengths in metres, angles in radians.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
-from mhandling.options import TIME_TOL
+from mhandling.options import TIME_TOL, Dispatch
 from mhandling.plans.plan import Action, ActionType
 from mhandling.sim.execution.report import ParkingMove
 from mhandling.sim.execution.tasks import Task
@@ -31,6 +31,7 @@ from mhandling.sim.kinematics.ik import PENETRATION as MOTION_PENETRATION
 from mhandling.sim.motion.arm import plan_arm
 from mhandling.sim.motion.base import (
     BASE_HEADROOM,
+    BaseValidity,
     Footprint,
     base_footprint,
     plan_base,
@@ -52,6 +53,8 @@ ARM_CLEARANCE = 0.15
 #: distance [m] a parked mobile robot keeps from the goal footprint of the robot it gives way to
 #: and from the workspaces other end-effectors are heading to
 PARK_CLEARANCE = 0.3
+#: cell side [m] of the grid a parking pose is searched on
+PARK_RESOLUTION = 0.05
 #: radial step [m] of the search for a parking pose
 PARK_STEP = 0.1
 #: how far [m] from where it stands a parking pose is searched
@@ -69,6 +72,9 @@ BASE_CLEARANCE = 0.03
 #: an arm moving in while its mobile partner still drives keeps clear of the partner also where
 #: it would be this late [s] (tracking in dynamics lags the trajectory)
 ARM_DRIVE_LAG = 0.2
+#: base moves shorter than this [m or rad] are no drive: they go straight, unplanned (a robot
+#: that drifted off its pose in dynamics may overlap what stands beside it at the start)
+NUDGE = 0.01
 #: distance [m] a drive is first planned to keep from the other mobile robots where they stand
 #: (one cell of the 5 cm grid; without it when the floor leaves no such path)
 ROBOT_CLEARANCE = 0.05
@@ -100,11 +106,14 @@ class Traffic:
         ex: The executor whose moves it orders.
         parking: The parking moves so far, in time order.
         footprints: Footprints of mobile robots.
+        staged: The timeline uids of the moves whose robots were sent near their goal
+            (:meth:`stage`; once each).
     """
 
     ex: Executor
     parking: list[ParkingMove] = field(default_factory=list)
     footprints: dict[str, Footprint] = field(default_factory=dict)
+    staged: set[int] = field(default_factory=set)
 
     def arm_in_the_way(self, a: Action, k: int) -> bool:
         """Whether the goal of arm move ``a`` (step ``k``'s configuration) collides with another
@@ -386,46 +395,13 @@ class Traffic:
             MotionError: No parking pose found.
         """
         scene, model = self.ex.scene, self.ex.scene.model
-        joints = tuple(base_joints(ee))
-        qadr = self.ex.motions.qadr(joints)
+        qadr = self.ex.motions.qadr(tuple(base_joints(ee)))
         q0 = np.array([view.qpos[i] for i in qadr])
         carried = tuple(o for o, h in self.ex.world.holders.items() if h.ee == ee)
-        resolution = 0.05
-        spacing = resolution / math.sqrt(2)
-        fp = base_footprint(scene, view, ee, spacing=spacing)
-        grid = OccupancyGrid.from_scene(
-            scene,
-            view,
-            resolution=resolution,
-            exclude=(ee, *carried, *exclude),
-            z_band=(0.0, fp.height + BASE_HEADROOM),
-        )
-        # keep-out boxes (x0, y0, x1, y1): the waiting robot's goal footprint and the
-        # workspaces other end-effectors are heading to
-        c = PARK_CLEARANCE
+        # keep out of the waiting robot's goal footprint
+        spacing = PARK_RESOLUTION / math.sqrt(2)
         pts = base_footprint(scene, view, a.ee, spacing=spacing).at(*goal)
-        boxes = [(*(pts.min(axis=0) - c), *(pts.max(axis=0) + c))]
-        heading = {a.workspace}
-        for e, task in self.ex.running.items():
-            if e != ee and not task.parking and not task.skipped:
-                heading.add(task.action.workspace)
-        for e, queued in self.ex.queues.items():
-            if e != ee:
-                heading |= {x.action.workspace for x in queued}
-        for w in sorted(heading):
-            box = scene.scenario.workspace(w).box
-            boxes.append((box.lo[0] - c, box.lo[1] - c, box.hi[0] + c, box.hi[1] + c))
-        keep_out = np.array(boxes)
-
-        def clear(p: np.ndarray) -> bool:
-            inside = (
-                (p[:, None, 0] >= keep_out[None, :, 0])
-                & (p[:, None, 1] >= keep_out[None, :, 1])
-                & (p[:, None, 0] <= keep_out[None, :, 2])
-                & (p[:, None, 1] <= keep_out[None, :, 3])
-            )
-            return not bool(inside.any())
-
+        grid, fp, clear = self._parking_area(ee, view, exclude, pts, {a.workspace})
         tried, feasible, best, nearest = 0, 0, None, math.inf
         for r, x, y, yaw in self._park_poses(q0):
             if r > nearest + PARK_SPREAD or feasible >= PARK_CHOICES:
@@ -460,6 +436,147 @@ class Traffic:
         self.parking.append(move)
         self.ex._say(f"park {move}")
         return task.end
+
+    def stage(self, ee: str) -> bool:
+        """Send mobile robot ``ee``, idle, towards the goal of its next move (of a timeline
+        dispatch, still waiting for what it depends on) when another mobile robot stands on
+        that goal and has more to do (one that has not gives way when asked): to a pose near
+        the goal, off its workspace and out of the other robots' way (a parking move for the
+        robot on the goal, in the report). Of the poses within
+        :data:`PARK_SPREAD` of the nearest one, the one is taken that lets the robot on the
+        goal drive off fastest to its own next goal (when it has one), then that brings ``ee``
+        to its goal soonest. It waits there; once the move may go, the drive in is short.
+        Whether it was sent (each move once)."""
+        if not self.idle(ee) or self.ex.dispatch != Dispatch.TIMELINE:
+            return False
+        line = self.ex.dispatcher.lines.get(ee)
+        if not line or line[0].item.uid in self.staged:
+            return False
+        self.staged.add(line[0].item.uid)
+        a = line[0].item.action
+        goal = self.next_goal(ee, first=True)
+        if goal is None:
+            return False
+        view, exclude = self.base_view(ee)
+        qadr = self.ex.motions.qadr(tuple(base_joints(ee)))
+        q0 = np.array([view.qpos[i] for i in qadr])
+        goal[2] = q0[2] + math.remainder(goal[2] - q0[2], 2 * math.pi)
+        here = BaseValidity(self.ex.scene, view, ee, exclude=exclude)
+        ees = self.ex.scene.end_effectors
+        on_goal = [
+            e
+            for e in here.grid.obstacles(here.footprint.at(*goal))
+            if e in ees and e != ee and ees[e].kind == "mobile"
+        ]
+        other = on_goal[0] if on_goal else ""
+        if not (self.ex.queues.get(other) or self.ex.dispatcher.lines.get(other)):
+            return False  # nothing left to do there: it gives way when asked
+        keep = here.footprint.at(*goal)
+        grid, fp, clear = self._parking_area(ee, view, exclude, keep, {a.workspace})
+        away = self.next_goal(other)  # where the robot on the goal drives next, if known
+        model = self.ex.scene.model
+        best: tuple[tuple[float, float], Trajectory, np.ndarray] | None = None
+        nearest, feasible = math.inf, 0
+        for r, x, y, yaw in self._park_poses(goal):
+            if r > nearest + PARK_SPREAD or feasible >= PARK_CHOICES:
+                break
+            p = fp.at(x, y, yaw)
+            if not (grid.free(p) and clear(p)):
+                continue
+            q = np.array([x, y, yaw])
+            q[2] = q0[2] + math.remainder(q[2] - q0[2], 2 * math.pi)
+            try:
+                path = plan_base(self.ex.scene, view, ee, q, seed=self.ex.seed, grid=grid)
+                traj = time_optimal(path)
+                self.check_timed(ee, traj, self.ex.t)
+                leaves = 0.0  # the robot on the goal drives off past it
+                if away is not None:
+                    staged = mujoco.MjData(model)
+                    staged.qpos[:] = view.qpos
+                    for i, v in zip(qadr, q, strict=True):
+                        staged.qpos[i] = v
+                    mujoco.mj_forward(model, staged)
+                    held = tuple(o for o, h in self.ex.world.holders.items() if h.ee == other)
+                    off = plan_base(
+                        self.ex.scene, staged, other, away, seed=self.ex.seed,
+                        exclude=(*exclude, *held),
+                    )  # fmt: skip
+                    leaves = round(time_optimal(off).duration, 1)
+            except MotionError:
+                continue
+            feasible, nearest = feasible + 1, min(nearest, r)
+            last = np.vstack([path.goal, goal])
+            cost = (leaves, traj.duration + time_optimal(JointPath(path.joints, last)).duration)
+            if best is None or cost < best[0]:
+                best = (cost, traj, q)
+        if best is None:
+            return False
+        _, traj, q = best
+        t = self.ex.t
+        own = Action(ActionType.MOVE, ee, "", "", t, t)  # in no plan
+        task = Task(own, -1, t, traj.duration, traj, qadr, parking=True)
+        self.ex.running[ee] = task
+        end = traj.sample(traj.duration)
+        move = ParkingMove(
+            ee,
+            other,
+            t,
+            task.end,
+            (float(q0[0]), float(q0[1]), float(q0[2])),
+            (float(end[0]), float(end[1]), float(end[2])),
+            staging=True,
+        )
+        self.parking.append(move)
+        self.ex._say(f"stage {move}")
+        return True
+
+    def _parking_area(
+        self,
+        ee: str,
+        view: mujoco.MjData,
+        exclude: tuple[str, ...],
+        keep: np.ndarray,
+        heading: set[str],
+    ) -> tuple[OccupancyGrid, Footprint, Callable[[np.ndarray], bool]]:
+        """Where mobile robot ``ee`` may park in ``view``: the floor's grid (``ee``, what it
+        carries and ``exclude`` left out), its footprint, and a test of footprint points
+        against the keep-out boxes: around the points ``keep`` and the workspaces of
+        ``heading`` and of the actions other end-effectors run or have queued, each grown by
+        :data:`PARK_CLEARANCE`."""
+        scene = self.ex.scene
+        carried = tuple(o for o, h in self.ex.world.holders.items() if h.ee == ee)
+        fp = base_footprint(scene, view, ee, spacing=PARK_RESOLUTION / math.sqrt(2))
+        grid = OccupancyGrid.from_scene(
+            scene,
+            view,
+            resolution=PARK_RESOLUTION,
+            exclude=(ee, *carried, *exclude),
+            z_band=(0.0, fp.height + BASE_HEADROOM),
+        )
+        c = PARK_CLEARANCE
+        boxes = [(*(keep.min(axis=0) - c), *(keep.max(axis=0) + c))]
+        heading = set(heading)
+        for e, task in self.ex.running.items():
+            if e != ee and not task.parking and not task.skipped:
+                heading.add(task.action.workspace)
+        for e, queued in self.ex.queues.items():
+            if e != ee:
+                heading |= {x.action.workspace for x in queued}
+        for w in sorted(heading):
+            box = scene.scenario.workspace(w).box
+            boxes.append((box.lo[0] - c, box.lo[1] - c, box.hi[0] + c, box.hi[1] + c))
+        keep_out = np.array(boxes)
+
+        def clear(p: np.ndarray) -> bool:
+            inside = (
+                (p[:, None, 0] >= keep_out[None, :, 0])
+                & (p[:, None, 1] >= keep_out[None, :, 1])
+                & (p[:, None, 0] <= keep_out[None, :, 2])
+                & (p[:, None, 1] <= keep_out[None, :, 3])
+            )
+            return not bool(inside.any())
+
+        return grid, fp, clear
 
     @staticmethod
     def _park_poses(q0: np.ndarray) -> Iterator[tuple[float, float, float, float]]:
@@ -518,16 +635,39 @@ class Traffic:
     def _onward(self, ee: str, parked: np.ndarray) -> float:
         """Time [s] that mobile robot ``ee``, waiting for a drive of its own, needs from its
         parking pose ``parked`` straight to that drive's goal (0 when it waits for none)."""
-        if not self.waits(ee):
+        to = self.next_goal(ee, dispatched=True) if self.waits(ee) else None
+        if to is None:
             return 0.0
-        head = self.ex.queues[ee][0]
-        conv = self.ex._conv(head.action.object, head.k)
-        try:
-            cfg = conv.config(ee)
-        except KeyError:
-            return 0.0
-        if set(cfg.joints) != set(base_joints(ee)):
-            return 0.0
-        to = np.array([cfg.q[list(cfg.joints).index(j)] for j in base_joints(ee)], dtype=float)
         to[2] = parked[2] + math.remainder(to[2] - parked[2], 2 * math.pi)
         return time_optimal(JointPath(tuple(base_joints(ee)), np.vstack([parked, to]))).duration
+
+    def next_goal(
+        self, ee: str, *, dispatched: bool = False, first: bool = False
+    ) -> np.ndarray | None:
+        """The base pose ``(x, y, yaw)`` that mobile robot ``ee``'s next drive goes to: of the
+        first of its moves queued, then, unless ``dispatched``, still to dispatch in a
+        timeline, that goes away from where it stands (after the handling before it; with
+        ``first``, only its very next action); None when there is none."""
+        items = list(self.ex.queues.get(ee, ()))
+        if not dispatched:
+            items += [n.item for n in self.ex.dispatcher.lines.get(ee, ())]
+        qadr = self.ex.motions.qadr(tuple(base_joints(ee)))
+        here = self.ex.world.joint_positions(qadr)
+        for item in items[:1] if first else items:
+            a = item.action
+            if a.type is not ActionType.MOVE:
+                continue  # handling first: the drive after it
+            conv = self.ex._conv(a.object, item.k)
+            if a.object in self.ex.failed or not conv.ok:
+                return None
+            try:
+                cfg = conv.config(ee)
+            except KeyError:
+                continue  # nothing to move for it
+            if set(cfg.joints) != set(base_joints(ee)):
+                return None
+            goal = np.array([cfg.q[list(cfg.joints).index(j)] for j in base_joints(ee)])
+            turn = math.remainder(float(goal[2] - here[2]), 2 * math.pi)
+            if max(float(np.max(np.abs(goal[:2] - here[:2]))), abs(turn)) >= NUDGE:
+                return goal.astype(float)
+        return None
