@@ -13,12 +13,19 @@ executor's planners (:func:`~mhandling.sim.motion.arm.plan_arm`,
   object (its configuration in a transition into the source state) to its configuration where
   it hands it on (in a transition out of the target state; the displacement's own target
   configuration when there is none), since the executor moves straight to the transfer;
+  an arm carries the object in its gripper at its grasp there (its pose in that transition),
+  checked against everything as the executor checks it
+  (:class:`~mhandling.sim.motion.validity.ArmValidity` with ``held_object``);
 - the empty travel of a movable end-effector from workspace ``a`` to ``b``: from where it is
   after letting an object go in ``a`` (an arm: the end of its retreat) to its configuration
   taking one in ``b``; for an arm also from ``a`` to itself (the plan's nominal travel counts
   0 there, the arm moves all the same). These configurations differ by object and grasp,
   and travel has one duration per pair of workspaces: of all the pairs, the one whose
-  straight motion takes the median time is planned.
+  straight motion takes the median time is planned; an arm plans it with the object it goes
+  to take at its pose there, no obstacle to the gripper, one to the links (``take_object``).
+
+Arm motions are timed with the executor's validity test of the timed motion
+(``time_optimal(path, valid=validity.segment_valid)``).
 
 An arc whose conversion fails keeps its nominal duration (the checker rejects it anyway); a
 motion that cannot be planned from the home keyframe is timed on the straight joint path.
@@ -37,7 +44,7 @@ import json
 import math
 import sqlite3
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -51,23 +58,28 @@ from mhandling.planning.domain import Arc, ArcKind, Domain, ObjectSpec, State
 from mhandling.plans.plan import Step
 from mhandling.sim.grasp.checker import KinematicChecker, make_checker
 from mhandling.sim.grasp.conversion import StepConversion
+from mhandling.sim.grasp.poses import Pose
 from mhandling.sim.motion import paths, timing
 from mhandling.sim.motion.arm import plan_arm
 from mhandling.sim.motion.base import plan_base
 from mhandling.sim.motion.errors import MotionError
 from mhandling.sim.motion.paths import JointPath
+from mhandling.sim.motion.validity import ArmValidity
 from mhandling.sim.render import default_data
 from mhandling.sim.scene import names
 from mhandling.sim.scene.builder import Scene
 
 #: an end-effector's joints and their values
 _Config = tuple[tuple[str, ...], np.ndarray]
+#: a configuration taking an object: the configuration, the object and its pose there (None:
+#: not known)
+_Taking = tuple[_Config, str | None, Pose | None]
 
 #: the file of :func:`bundled_cache`
 BUNDLED_CACHE = "motion_durations.db"
 
 #: version of the rules above; part of the fingerprint, so that a change recomputes
-METHOD = 3
+METHOD = 4
 
 
 @dataclass
@@ -99,10 +111,18 @@ class MotionTimer:
         q0: Sequence[float] | np.ndarray,
         q1: Sequence[float] | np.ndarray,
         obj: str | None = None,
+        *,
+        pose: Pose | None = None,
+        loaded: bool = False,
     ) -> float:
         """Duration [s] of ``ee``'s motion from ``q0`` to ``q1`` (values of ``joints``),
-        planned as the executor plans it; ``obj`` is the object it carries or goes to take (no
-        obstacle)."""
+        planned and timed as the executor plans and times it.
+
+        ``obj`` is the object it carries (``loaded``) or goes to take, at ``pose`` (None: where
+        the home keyframe has it): for an arm, a carried object is held in the gripper at its
+        pose there with the arm at ``q0`` (its grasp) and moves with it, an object to take is
+        no obstacle to the gripper, one to the links; for a mobile robot, it is no obstacle.
+        """
         start, goal = np.array(q0, dtype=float), np.array(q1, dtype=float)
         joints = tuple(joints)
         mobile = set(joints) == set(names.base_joints(ee))
@@ -111,32 +131,56 @@ class MotionTimer:
             goal[i] = start[i] + math.remainder(goal[i] - start[i], 2 * math.pi)
         if float(np.max(np.abs(goal - start))) < 1e-4:
             return 0.0
-        key = (ee, joints, tuple(np.round(start, 4)), tuple(np.round(goal, 4)), obj)
+        where = None if pose is None else (*np.round(pose.pos, 4), *np.round(pose.quaternion, 4))
+        key = (ee, joints, tuple(np.round(start, 4)), tuple(np.round(goal, 4)), obj, where, loaded)
         if key in self._memo:
             return self._memo[key]
         info = self.scene.end_effectors[ee]
         path = JointPath(joints, np.vstack([start, goal]))
+        valid: Callable[[np.ndarray, np.ndarray], bool] | None = None
         try:
             if info.active:
+                view = self._view(obj, pose, (joints, start) if loaded else None)
+                validity = ArmValidity(
+                    self.scene,
+                    view,
+                    ee,
+                    held_object=obj if loaded else None,
+                    take_object=None if loaded else obj,
+                )
                 self.plannings += 1
                 found = plan_arm(
-                    self.scene,
-                    self.data,
-                    ee,
-                    goal,
-                    q_start=start,
-                    ignore_objects=() if obj is None else (obj,),
-                    seed=self.seed,
+                    self.scene, view, ee, goal, q_start=start, validity=validity, seed=self.seed
                 )
                 path = JointPath(joints, found.waypoints)
+                valid = validity.segment_valid
             elif mobile:
                 self.plannings += 1
                 path = self._base_path(ee, joints, start, goal, obj)
         except MotionError:
-            pass  # timed on the straight path
-        out = float(timing.time_optimal(path).duration)
+            valid = None  # timed on the straight path
+        out = float(timing.time_optimal(path, valid=valid).duration)
         self._memo[key] = out
         return out
+
+    def _view(
+        self, obj: str | None, pose: Pose | None, arm: _Config | None = None
+    ) -> mujoco.MjData:
+        """The home keyframe with ``obj`` at ``pose`` and the joints of ``arm`` at their
+        values (kinematics done; the keyframe itself where None)."""
+        if obj is None or pose is None:
+            return self.data
+        m = self.scene.model
+        view = mujoco.MjData(m)
+        view.qpos[:] = self.data.qpos
+        if arm is not None:
+            for j, v in zip(*arm, strict=True):
+                view.qpos[m.jnt_qposadr[m.joint(j).id]] = v
+        a = int(m.jnt_qposadr[m.joint(self.scene.objects[obj].joint).id])
+        view.qpos[a : a + 3] = pose.pos
+        view.qpos[a + 3 : a + 7] = pose.quaternion
+        mujoco.mj_kinematics(m, view)
+        return view
 
     def _base_path(
         self, ee: str, joints: tuple[str, ...], start: np.ndarray, goal: np.ndarray, obj: str | None
@@ -205,16 +249,16 @@ def _listed(config: _Config | None) -> list[_Config]:
     return [] if config is None else [config]
 
 
-def _typical(starts: list[_Config], goals: list[_Config]) -> tuple[_Config, _Config] | None:
+def _typical(starts: list[_Config], goals: list[_Taking]) -> tuple[_Config, _Taking] | None:
     """Of the (start, goal) pairs of the same joints, the one whose straight motion takes the
     median time (the configurations differ by object and grasp; travel is one duration per
     end-effector and pair of workspaces)."""
-    pairs = [(a, b) for a in starts for b in goals if a[0] == b[0]]
+    pairs = [(a, b) for a in starts for b in goals if a[0] == b[0][0]]
     if not pairs:
         return None
 
-    def straight(pair: tuple[_Config, _Config]) -> float:
-        (joints, q0), (_, q1) = pair
+    def straight(pair: tuple[_Config, _Taking]) -> float:
+        (joints, q0), ((_, q1), _, _) = pair
         return paths.time_parameterize(JointPath(joints, np.vstack([q0, q1]))).duration
 
     pairs.sort(key=straight)
@@ -275,7 +319,7 @@ def compute_durations(
 
     arcs: dict[tuple[str, State, State], float] = {}
     release: dict[tuple[str, str], list[_Config]] = {}  # where givers are after letting go
-    take: dict[tuple[str, str], list[_Config]] = {}  # where takers take
+    take: dict[tuple[str, str], list[_Taking]] = {}  # where takers take what
     anywhere: dict[tuple[str, str], _Config] = {}  # any configuration there, first found
     for o in domain.objects:
         into: dict[State, list[Arc]] = {}
@@ -297,7 +341,7 @@ def compute_durations(
                 release.setdefault((giver, ws), []).append(end)
                 anywhere.setdefault((giver, ws), given)
             if taken is not None:
-                take.setdefault((taker, ws), []).append(taken)
+                take.setdefault((taker, ws), []).append((taken, o.name, c.object_pose))
                 anywhere.setdefault((taker, ws), taken)
         for a in o.arcs:
             c = conv(o, a)
@@ -308,14 +352,20 @@ def compute_durations(
                 (q for b in out_of.get(a.target, []) if (q := q_of(conv(o, b), ee)) is not None),
                 q_of(c, ee),
             )
-            begin = next(
-                (q for b in into.get(a.source, []) if (q := q_of(conv(o, b), ee)) is not None),
-                anywhere.get((ee, a.source.workspace)),
+            # where it took the object, and the object's pose there (its grasp)
+            taking: list[tuple[_Config | None, Pose | None]] = [
+                (q_of(b_conv, ee), b_conv.object_pose)
+                for b in into.get(a.source, [])
+                if (b_conv := conv(o, b)) is not None
+            ]
+            begin, grasp = next(
+                ((q, pose) for q, pose in taking if q is not None),
+                (anywhere.get((ee, a.source.workspace)), None),
             )
             if begin is None or goal is None or begin[0] != goal[0]:
                 continue
             arcs[(o.name, a.source, a.target)] = timer.motion(
-                ee, begin[0], begin[1], goal[1], o.name
+                ee, begin[0], begin[1], goal[1], o.name, pose=grasp, loaded=True
             )
     travel: dict[tuple[str, str, str], float] = {}
     for e in domain.end_effectors:
@@ -326,11 +376,17 @@ def compute_durations(
             pairs += sorted({(w, w) for (ee, w) in take if ee == e.name})
         for wa, wb in pairs:
             starts = release.get((e.name, wa)) or _listed(anywhere.get((e.name, wa)))
-            goals = take.get((e.name, wb)) or _listed(anywhere.get((e.name, wb)))
+            goals = take.get((e.name, wb)) or [
+                (q, None, None) for q in _listed(anywhere.get((e.name, wb)))
+            ]
             pair = _typical(starts, goals)
             if pair is not None:
-                begin, goal = pair
-                travel[(e.name, wa, wb)] = timer.motion(e.name, begin[0], begin[1], goal[1])
+                begin, (goal, obj, pose) = pair
+                if not scene.end_effectors[e.name].active:
+                    obj = pose = None  # a mobile robot's travel: every object an obstacle
+                travel[(e.name, wa, wb)] = timer.motion(
+                    e.name, begin[0], begin[1], goal[1], obj, pose=pose
+                )
     return MotionDurations(
         arcs,
         travel,
