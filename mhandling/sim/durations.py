@@ -13,16 +13,18 @@ executor's planners (:func:`~mhandling.sim.motion.arm.plan_arm`,
   object (its configuration in a transition into the source state) to its configuration where
   it hands it on (in a transition out of the target state; the displacement's own target
   configuration when there is none), since the executor moves straight to the transfer;
-  an arm carries the object in its gripper at its grasp there (its pose in that transition),
-  checked against everything as the executor checks it
-  (:class:`~mhandling.sim.motion.validity.ArmValidity` with ``held_object``);
+  an arm carries the object in its gripper at its grasp there (its pose in that transition,
+  first from the object's initial state), checked against everything as the executor checks
+  it (:class:`~mhandling.sim.motion.validity.ArmValidity` with ``held_object``), with the
+  mobile robots of both transitions standing where they give or take it;
 - the empty travel of a movable end-effector from workspace ``a`` to ``b``: from where it is
   after letting an object go in ``a`` (an arm: the end of its retreat) to its configuration
   taking one in ``b``; for an arm also from ``a`` to itself (the plan's nominal travel counts
   0 there, the arm moves all the same). These configurations differ by object and grasp,
   and travel has one duration per pair of workspaces: of all the pairs, the one whose
   straight motion takes the median time is planned; an arm plans it with the object it goes
-  to take at its pose there, no obstacle to the gripper, one to the links (``take_object``).
+  to take at its pose there, no obstacle to the gripper, one to the links (``take_object``),
+  and the mobile robot that gives it standing there.
 
 Arm motions are timed with the executor's validity test of the timed motion
 (``time_optimal(path, valid=validity.segment_valid)``).
@@ -71,15 +73,15 @@ from mhandling.sim.scene.builder import Scene
 
 #: an end-effector's joints and their values
 _Config = tuple[tuple[str, ...], np.ndarray]
-#: a configuration taking an object: the configuration, the object and its pose there (None:
-#: not known)
-_Taking = tuple[_Config, str | None, Pose | None]
+#: a configuration taking an object: the configuration, the object, its pose there (None: not
+#: known) and where the mobile robots of the transfer stand
+_Taking = tuple[_Config, str | None, Pose | None, tuple[_Config, ...]]
 
 #: the file of :func:`bundled_cache`
 BUNDLED_CACHE = "motion_durations.db"
 
 #: version of the rules above; part of the fingerprint, so that a change recomputes
-METHOD = 4
+METHOD = 5
 
 
 @dataclass
@@ -114,6 +116,7 @@ class MotionTimer:
         *,
         pose: Pose | None = None,
         loaded: bool = False,
+        stand: Sequence[_Config] = (),
     ) -> float:
         """Duration [s] of ``ee``'s motion from ``q0`` to ``q1`` (values of ``joints``),
         planned and timed as the executor plans and times it.
@@ -122,6 +125,8 @@ class MotionTimer:
         the home keyframe has it): for an arm, a carried object is held in the gripper at its
         pose there with the arm at ``q0`` (its grasp) and moves with it, an object to take is
         no obstacle to the gripper, one to the links; for a mobile robot, it is no obstacle.
+        An arm plans with the end-effectors of ``stand`` at their configurations (the mobile
+        robot it hands the object to or takes it from, waiting there).
         """
         start, goal = np.array(q0, dtype=float), np.array(q1, dtype=float)
         joints = tuple(joints)
@@ -132,7 +137,9 @@ class MotionTimer:
         if float(np.max(np.abs(goal - start))) < 1e-4:
             return 0.0
         where = None if pose is None else (*np.round(pose.pos, 4), *np.round(pose.quaternion, 4))
-        key = (ee, joints, tuple(np.round(start, 4)), tuple(np.round(goal, 4)), obj, where, loaded)
+        beside = tuple((j, tuple(np.round(q, 4))) for j, q in stand)
+        key: tuple[object, ...] = (ee, joints, tuple(np.round(start, 4)), tuple(np.round(goal, 4)))
+        key += (obj, where, loaded, beside)
         if key in self._memo:
             return self._memo[key]
         info = self.scene.end_effectors[ee]
@@ -140,7 +147,7 @@ class MotionTimer:
         valid: Callable[[np.ndarray, np.ndarray], bool] | None = None
         try:
             if info.active:
-                view = self._view(obj, pose, (joints, start) if loaded else None)
+                view = self._view(obj, pose, [*stand, *([(joints, start)] if loaded else [])])
                 validity = ArmValidity(
                     self.scene,
                     view,
@@ -164,21 +171,23 @@ class MotionTimer:
         return out
 
     def _view(
-        self, obj: str | None, pose: Pose | None, arm: _Config | None = None
+        self, obj: str | None, pose: Pose | None, configs: Sequence[_Config] = ()
     ) -> mujoco.MjData:
-        """The home keyframe with ``obj`` at ``pose`` and the joints of ``arm`` at their
-        values (kinematics done; the keyframe itself where None)."""
-        if obj is None or pose is None:
+        """The home keyframe with ``obj`` at ``pose`` (where it is when either is None) and
+        the joints of ``configs`` at their values (kinematics done)."""
+        moved = obj is not None and pose is not None
+        if not moved and not configs:
             return self.data
         m = self.scene.model
         view = mujoco.MjData(m)
         view.qpos[:] = self.data.qpos
-        if arm is not None:
-            for j, v in zip(*arm, strict=True):
+        for joints, q in configs:
+            for j, v in zip(joints, q, strict=True):
                 view.qpos[m.jnt_qposadr[m.joint(j).id]] = v
-        a = int(m.jnt_qposadr[m.joint(self.scene.objects[obj].joint).id])
-        view.qpos[a : a + 3] = pose.pos
-        view.qpos[a + 3 : a + 7] = pose.quaternion
+        if obj is not None and pose is not None:
+            a = int(m.jnt_qposadr[m.joint(self.scene.objects[obj].joint).id])
+            view.qpos[a : a + 3] = pose.pos
+            view.qpos[a + 3 : a + 7] = pose.quaternion
         mujoco.mj_kinematics(m, view)
         return view
 
@@ -258,7 +267,7 @@ def _typical(starts: list[_Config], goals: list[_Taking]) -> tuple[_Config, _Tak
         return None
 
     def straight(pair: tuple[_Config, _Taking]) -> float:
-        (joints, q0), ((_, q1), _, _) = pair
+        (joints, q0), ((_, q1), _, _, _) = pair
         return paths.time_parameterize(JointPath(joints, np.vstack([q0, q1]))).duration
 
     pairs.sort(key=straight)
@@ -317,6 +326,14 @@ def compute_durations(
             return None
         return tuple(cfg.joints), np.asarray(cfg.q, dtype=float)
 
+    def mobiles(c: StepConversion, ee: str) -> tuple[_Config, ...]:
+        """Where the mobile robots of ``c`` other than ``ee`` stand in it."""
+        return tuple(
+            (tuple(x.joints), np.asarray(x.q, dtype=float))
+            for x in c.configs
+            if x.ee != ee and scene.end_effectors[x.ee].kind == "mobile"
+        )
+
     arcs: dict[tuple[str, State, State], float] = {}
     release: dict[tuple[str, str], list[_Config]] = {}  # where givers are after letting go
     take: dict[tuple[str, str], list[_Taking]] = {}  # where takers take what
@@ -341,31 +358,43 @@ def compute_durations(
                 release.setdefault((giver, ws), []).append(end)
                 anywhere.setdefault((giver, ws), given)
             if taken is not None:
-                take.setdefault((taker, ws), []).append((taken, o.name, c.object_pose))
+                take.setdefault((taker, ws), []).append(
+                    (taken, o.name, c.object_pose, mobiles(c, taker))
+                )
                 anywhere.setdefault((taker, ws), taken)
         for a in o.arcs:
             c = conv(o, a)
             if c is None or a.kind == ArcKind.TRANSITION:
                 continue
             ee = a.source.ee
-            goal = next(
-                (q for b in out_of.get(a.target, []) if (q := q_of(conv(o, b), ee)) is not None),
-                q_of(c, ee),
+            # where it hands the object on, and the mobile robot waiting for it there
+            goal, stand = next(
+                (
+                    (q, mobiles(b_conv, ee))
+                    for b in out_of.get(a.target, [])
+                    if (b_conv := conv(o, b)) is not None and (q := q_of(b_conv, ee)) is not None
+                ),
+                (q_of(c, ee), ()),
             )
-            # where it took the object, and the object's pose there (its grasp)
-            taking: list[tuple[_Config | None, Pose | None]] = [
-                (q_of(b_conv, ee), b_conv.object_pose)
-                for b in into.get(a.source, [])
+            # where it took the object, the object's pose there (its grasp) and the mobile
+            # robot that gave it, still there; first from the object's initial state (a state
+            # the plan may never use can hold it elsewhere)
+            takers = sorted(into.get(a.source, []), key=lambda b: b.source != o.initial)
+            taking: list[tuple[_Config | None, Pose | None, tuple[_Config, ...]]] = [
+                (q_of(b_conv, ee), b_conv.object_pose, mobiles(b_conv, ee))
+                for b in takers
                 if (b_conv := conv(o, b)) is not None
             ]
-            begin, grasp = next(
-                ((q, pose) for q, pose in taking if q is not None),
-                (anywhere.get((ee, a.source.workspace)), None),
+            begin, grasp, gave = next(
+                ((q, pose, by) for q, pose, by in taking if q is not None),
+                (anywhere.get((ee, a.source.workspace)), None, ()),
             )
             if begin is None or goal is None or begin[0] != goal[0]:
                 continue
+            # a mobile robot at both ends stands where it takes the object
+            stand = tuple({q[0]: q for q in (*gave, *stand)}.values())
             arcs[(o.name, a.source, a.target)] = timer.motion(
-                ee, begin[0], begin[1], goal[1], o.name, pose=grasp, loaded=True
+                ee, begin[0], begin[1], goal[1], o.name, pose=grasp, loaded=True, stand=stand
             )
     travel: dict[tuple[str, str, str], float] = {}
     for e in domain.end_effectors:
@@ -377,15 +406,16 @@ def compute_durations(
         for wa, wb in pairs:
             starts = release.get((e.name, wa)) or _listed(anywhere.get((e.name, wa)))
             goals = take.get((e.name, wb)) or [
-                (q, None, None) for q in _listed(anywhere.get((e.name, wb)))
+                (q, None, None, ()) for q in _listed(anywhere.get((e.name, wb)))
             ]
             pair = _typical(starts, goals)
             if pair is not None:
-                begin, (goal, obj, pose) = pair
+                begin, (goal, obj, pose, stand) = pair
                 if not scene.end_effectors[e.name].active:
-                    obj = pose = None  # a mobile robot's travel: every object an obstacle
+                    # a mobile robot's travel: every object an obstacle
+                    obj, pose, stand = None, None, ()
                 travel[(e.name, wa, wb)] = timer.motion(
-                    e.name, begin[0], begin[1], goal[1], obj, pose=pose
+                    e.name, begin[0], begin[1], goal[1], obj, pose=pose, stand=stand
                 )
     return MotionDurations(
         arcs,
