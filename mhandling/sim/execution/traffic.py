@@ -402,22 +402,18 @@ class Traffic:
         spacing = PARK_RESOLUTION / math.sqrt(2)
         pts = base_footprint(scene, view, a.ee, spacing=spacing).at(*goal)
         grid, fp, clear = self._parking_area(ee, view, exclude, pts, {a.workspace})
-        tried, feasible, best, nearest = 0, 0, None, math.inf
-        for r, x, y, yaw in self._park_poses(q0):
-            if r > nearest + PARK_SPREAD or feasible >= PARK_CHOICES:
-                break
-            p = fp.at(x, y, yaw)
-            if not (grid.free(p) and clear(p)):
-                continue
+        tried, best = 0, None
+        found: list[float] = []
+        for r, x, y, yaw in self._free_poses(q0, fp, grid, clear, found):
             tried += 1
-            found = self._park_at(ee, a, goal, view, exclude, carried, grid, x, y, yaw, t)
-            if found is None:
+            parking = self._park_at(ee, a, goal, view, exclude, carried, grid, x, y, yaw, t)
+            if parking is None:
                 if best is None and tried >= PARK_TRIES:
                     raise MotionError(ee, f"no parking pose out of {a.ee}'s way ({tried} tried)")
                 continue
-            feasible, nearest = feasible + 1, min(nearest, r)
-            if best is None or found.cost < best.cost:
-                best = found
+            found.append(r)
+            if best is None or parking.cost < best.cost:
+                best = parking
         if best is None:
             raise MotionError(ee, f"no parking pose out of {a.ee}'s way within {PARK_RANGE:g} m")
         own = Action(ActionType.MOVE, ee, "", "", t, t)  # in no plan
@@ -476,13 +472,8 @@ class Traffic:
         away = self.next_goal(other)  # where the robot on the goal drives next, if known
         model = self.ex.scene.model
         best: tuple[tuple[float, float], Trajectory, np.ndarray] | None = None
-        nearest, feasible = math.inf, 0
-        for r, x, y, yaw in self._park_poses(goal):
-            if r > nearest + PARK_SPREAD or feasible >= PARK_CHOICES:
-                break
-            p = fp.at(x, y, yaw)
-            if not (grid.free(p) and clear(p)):
-                continue
+        found: list[float] = []
+        for r, x, y, yaw in self._free_poses(goal, fp, grid, clear, found):
             q = np.array([x, y, yaw])
             q[2] = q0[2] + math.remainder(q[2] - q0[2], 2 * math.pi)
             try:
@@ -504,7 +495,7 @@ class Traffic:
                     leaves = round(time_optimal(off).duration, 1)
             except MotionError:
                 continue
-            feasible, nearest = feasible + 1, min(nearest, r)
+            found.append(r)
             last = np.vstack([path.goal, goal])
             cost = (leaves, traj.duration + time_optimal(JointPath(path.joints, last)).duration)
             if best is None or cost < best[0]:
@@ -579,15 +570,29 @@ class Traffic:
         return grid, fp, clear
 
     @staticmethod
-    def _park_poses(q0: np.ndarray) -> Iterator[tuple[float, float, float, float]]:
+    def _free_poses(
+        q0: np.ndarray,
+        fp: Footprint,
+        grid: OccupancyGrid,
+        clear: Callable[[np.ndarray], bool],
+        found: list[float],
+    ) -> Iterator[tuple[float, float, float, float]]:
         """Candidate parking poses ``(r, x, y, yaw)`` around ``q0``, nearest first: rings
-        :data:`PARK_STEP` apart, :data:`PARK_DIRECTIONS` on each, three headings each."""
+        :data:`PARK_STEP` apart, :data:`PARK_DIRECTIONS` on each, three headings each, where
+        footprint ``fp`` is on free cells of ``grid`` and ``clear`` of the keep-out boxes.
+        The caller adds to ``found`` the distance ``r`` of each pose it takes as feasible; the
+        search ends :data:`PARK_SPREAD` beyond the nearest of them, or after
+        :data:`PARK_CHOICES` of them."""
         for r in np.arange(PARK_STEP, PARK_RANGE + 1e-9, PARK_STEP):
             for d in range(PARK_DIRECTIONS):
                 ang = 2 * math.pi * d / PARK_DIRECTIONS
                 x, y = q0[0] + r * math.cos(ang), q0[1] + r * math.sin(ang)
                 for yaw in (q0[2], q0[2] + 0.5 * math.pi, q0[2] - 0.5 * math.pi):
-                    yield float(r), float(x), float(y), float(yaw)
+                    if found and (r > min(found) + PARK_SPREAD or len(found) >= PARK_CHOICES):
+                        return
+                    p = fp.at(x, y, yaw)
+                    if grid.free(p) and clear(p):
+                        yield float(r), float(x), float(y), float(yaw)
 
     def _park_at(
         self,
