@@ -261,7 +261,7 @@ class Traffic:
             return None
         partner = step.target.ee if step.source.ee == a.ee else step.source.ee
         task = self.drive(partner)
-        if task is None or task.parking or task.traj is None:
+        if task is None or task.parking:
             return None
         if task.action.object != a.object or task.action.workspace != a.workspace:
             return None
@@ -279,7 +279,8 @@ class Traffic:
         moving in plans its path there)."""
         assert drive.traj is not None
         probe = self._probe()
-        probe.set_joints(drive.qadr, drive.traj.sample(drive.traj.duration), drive.traj.velocity(0))
+        end = drive.traj.sample(drive.traj.duration)
+        probe.set_joints(drive.qadr, end, np.zeros(len(end)))
         probe.forward()
         return probe.data
 
@@ -464,13 +465,14 @@ class Traffic:
             for e in here.grid.obstacles(here.footprint.at(*goal))
             if e in ees and e != ee and ees[e].kind == "mobile"
         ]
-        other = on_goal[0] if on_goal else ""
+        if not on_goal:
+            return False
+        other = on_goal[0]
         if not (self.ex.queues.get(other) or self.ex.dispatcher.lines.get(other)):
             return False  # nothing left to do there: it gives way when asked
         keep = here.footprint.at(*goal)
         grid, fp, clear = self._parking_area(ee, view, exclude, keep, {a.workspace})
         away = self.next_goal(other)  # where the robot on the goal drives next, if known
-        model = self.ex.scene.model
         best: tuple[tuple[float, float], Trajectory, np.ndarray] | None = None
         found: list[float] = []
         for r, x, y, yaw in self._free_poses(goal, fp, grid, clear, found):
@@ -482,11 +484,7 @@ class Traffic:
                 self.check_timed(ee, traj, self.ex.t)
                 leaves = 0.0  # the robot on the goal drives off past it
                 if away is not None:
-                    staged = mujoco.MjData(model)
-                    staged.qpos[:] = view.qpos
-                    for i, v in zip(qadr, q, strict=True):
-                        staged.qpos[i] = v
-                    mujoco.mj_forward(model, staged)
+                    staged = self._placed(view, qadr, q)
                     held = tuple(o for o, h in self.ex.world.holders.items() if h.ee == other)
                     off = plan_base(
                         self.ex.scene, staged, other, away, seed=self.ex.seed,
@@ -612,16 +610,12 @@ class Traffic:
         ``goal`` (see :meth:`give_way`): its parking motion and what the pose costs, or None
         when it cannot drive there, ``a.ee`` cannot drive past it, or the parking motion would
         meet a running drive."""
-        scene, model = self.ex.scene, self.ex.scene.model
+        scene = self.ex.scene
         qadr = self.ex.motions.qadr(tuple(base_joints(ee)))
         q = np.array([x, y, yaw])
         try:
             path = plan_base(scene, view, ee, q, seed=self.ex.seed, grid=grid)
-            parked = mujoco.MjData(model)
-            parked.qpos[:] = view.qpos
-            for i, v in zip(qadr, q, strict=True):
-                parked.qpos[i] = v
-            mujoco.mj_forward(model, parked)
+            parked = self._placed(view, qadr, q)
             # what it carries stays behind in the view: no obstacle
             passing = plan_base(
                 scene, parked, a.ee, goal, seed=self.ex.seed, exclude=(*exclude, *carried)
@@ -636,6 +630,16 @@ class Traffic:
         drive = round(time_optimal(passing).duration, 1)
         cost = (drive, traj.duration + self._onward(ee, path.goal))
         return _Parking(cost, traj, parked, q)
+
+    def _placed(self, view: mujoco.MjData, qadr: tuple[int, ...], q: np.ndarray) -> mujoco.MjData:
+        """A copy of ``view`` with the joints at ``qadr`` at ``q`` (a robot put where it
+        would park), positions computed."""
+        out = mujoco.MjData(self.ex.scene.model)
+        out.qpos[:] = view.qpos
+        for i, v in zip(qadr, q, strict=True):
+            out.qpos[i] = v
+        mujoco.mj_forward(self.ex.scene.model, out)
+        return out
 
     def _onward(self, ee: str, parked: np.ndarray) -> float:
         """Time [s] that mobile robot ``ee``, waiting for a drive of its own, needs from its
