@@ -9,6 +9,9 @@ executor's planners (:func:`~mhandling.sim.motion.arm.plan_arm`,
 
 - a grasp transition: the scenario's handling times of the two end-effectors, plus the time
   of the giver's retreat when the giver is an arm (the executor runs it after the release);
+  for a hand-over between two arms, plus what the taker's approach around the giver holding
+  the object takes beyond its free approach (from where it typically lets go of an object,
+  the same start for both; travel, below, is timed without the giver there);
 - a displacement: the loaded motion from the end-effector's configuration where it took the
   object (its configuration in a transition into the source state) to its configuration where
   it hands it on (in a transition out of the target state; the displacement's own target
@@ -62,7 +65,7 @@ from mhandling.sim.grasp.checker import KinematicChecker, make_checker
 from mhandling.sim.grasp.conversion import StepConversion
 from mhandling.sim.grasp.poses import Pose
 from mhandling.sim.motion import paths, timing
-from mhandling.sim.motion.arm import plan_arm
+from mhandling.sim.motion.arm import RUN_SIMPLIFY, RUN_TRIES, plan_arm
 from mhandling.sim.motion.base import plan_base
 from mhandling.sim.motion.errors import MotionError
 from mhandling.sim.motion.paths import JointPath
@@ -80,8 +83,12 @@ _Taking = tuple[_Config, str | None, Pose | None, tuple[_Config, ...]]
 #: the file of :func:`bundled_cache`
 BUNDLED_CACHE = "motion_durations.db"
 
+#: starts (the taker's release configurations) of the approach timed for a hand-over between
+#: two arms, at most
+HANDOVER_STARTS = 5
+
 #: version of the rules above; part of the fingerprint, so that a change recomputes
-METHOD = 5
+METHOD = 7
 
 
 @dataclass
@@ -157,7 +164,15 @@ class MotionTimer:
                 )
                 self.plannings += 1
                 found = plan_arm(
-                    self.scene, view, ee, goal, q_start=start, validity=validity, seed=self.seed
+                    self.scene,
+                    view,
+                    ee,
+                    goal,
+                    q_start=start,
+                    validity=validity,
+                    seed=self.seed,
+                    simplify=RUN_SIMPLIFY,
+                    tries=RUN_TRIES,
                 )
                 path = JointPath(joints, found.waypoints)
                 valid = validity.segment_valid
@@ -338,6 +353,9 @@ def compute_durations(
     release: dict[tuple[str, str], list[_Config]] = {}  # where givers are after letting go
     take: dict[tuple[str, str], list[_Taking]] = {}  # where takers take what
     anywhere: dict[tuple[str, str], _Config] = {}  # any configuration there, first found
+    # arm-to-arm hand-overs: (object, arc, the taker there, the object's pose, mobile robots)
+    handovers: list[tuple[str, Arc, _Config, Pose | None, tuple[_Config, ...]]] = []
+    held: dict[tuple[str, State, State], _Config] = {}  # the giver of each, holding it there
     for o in domain.objects:
         into: dict[State, list[Arc]] = {}
         out_of: dict[State, list[Arc]] = {}
@@ -362,6 +380,10 @@ def compute_durations(
                     (taken, o.name, c.object_pose, mobiles(c, taker))
                 )
                 anywhere.setdefault((taker, ws), taken)
+                arms = scene.end_effectors[giver].active and scene.end_effectors[taker].active
+                if given is not None and arms:
+                    handovers.append((o.name, a, taken, c.object_pose, mobiles(c, taker)))
+                    held[(o.name, a.source, a.target)] = given
         for a in o.arcs:
             c = conv(o, a)
             if c is None or a.kind == ArcKind.TRANSITION:
@@ -417,6 +439,28 @@ def compute_durations(
                 travel[(e.name, wa, wb)] = timer.motion(
                     e.name, begin[0], begin[1], goal[1], obj, pose=pose, stand=stand
                 )
+    # the taker of an arm-to-arm hand-over approaches around the giver holding the object,
+    # from where it let go of its previous object: what that takes beyond the travel the plan
+    # charges it into that workspace (timed without the giver there) is the hand-over's
+    for name, a, taken, pose, stand in handovers:
+        taker, ws = a.target.ee, a.target.workspace
+        starting: dict[tuple[float, ...], _Config] = {
+            tuple(np.round(q, 4)): (joints, q)
+            for (e, _), qs in sorted(release.items())
+            if e == taker
+            for joints, q in qs
+            if joints == taken[0]
+        }
+        charged = sorted(d for (e, _, b), d in travel.items() if e == taker and b == ws)
+        if not starting or not charged:
+            continue
+        key = (name, a.source, a.target)
+        around = sorted(
+            timer.motion(taker, q[0], q[1], taken[1], name, pose=pose, stand=(*stand, held[key]))
+            for q in list(starting.values())[:HANDOVER_STARTS]
+        )
+        extra = around[len(around) // 2] - charged[len(charged) // 2]
+        arcs[key] += max(0.0, extra)
     return MotionDurations(
         arcs,
         travel,

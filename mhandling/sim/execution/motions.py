@@ -26,7 +26,7 @@ from mhandling.plans.plan import Action, Step
 from mhandling.sim.execution.retries import Attempt
 from mhandling.sim.execution.tasks import Task
 from mhandling.sim.execution.traffic import NUDGE, base_joints
-from mhandling.sim.motion.arm import plan_arm
+from mhandling.sim.motion.arm import RUN_SIMPLIFY, RUN_TRIES, plan_arm
 from mhandling.sim.motion.base import BaseValidity, plan_base
 from mhandling.sim.motion.errors import MotionError
 from mhandling.sim.motion.paths import JointPath, Trajectory
@@ -171,10 +171,15 @@ class Motions:
         if info.active and not holds:  # physics: the fingers pass through
             self.ex.world.approach(a.object, a.ee)
         valid: Callable[[np.ndarray, np.ndarray], bool] | None = None  # of the timed motion
-        drive = self.ex.traffic.partner_drive(a, k) if info.active else None
+        movers: list[tuple[str, Task]] = []
         if info.active:
-            # moving in while the partner drives in: planned where it will stand, timed below
-            where = self.ex.world.data if drive is None else self.ex.traffic.arrival_view(drive)
+            # moving in while the partner drives in and other arms move: planned where they
+            # will be, timed below
+            drive = self.ex.traffic.partner_drive(a, k)
+            if drive is not None:
+                movers.append((drive.action.ee, drive))
+            movers += self.ex.traffic.arm_movers(a.ee)
+            where = self.ex.traffic.arrival_view(movers) if movers else self.ex.world.data
             validity = ArmValidity(
                 self.ex.scene,
                 where,
@@ -191,6 +196,8 @@ class Motions:
                 validity=validity,
                 seed=attempt.seed,
                 planner=attempt.arm_planner,
+                simplify=RUN_SIMPLIFY,
+                tries=RUN_TRIES,
             )
             path = JointPath(joints, path.waypoints)
             valid = validity.segment_valid
@@ -236,8 +243,8 @@ class Motions:
         else:
             path = JointPath(joints, np.vstack([q0, q1]))
         traj = time_optimal(path, valid=valid)
-        if drive is not None:
-            self.ex.traffic.check_arm_timed(a, traj, qadr, drive, t)
+        for mover in movers:
+            self.ex.traffic.check_arm_timed(a, traj, qadr, mover, t)
         if set(joints) == set(base_joints(a.ee)):
             t = self._drive_start(a.ee, traj, t)
         return Task(a, k, t, traj.duration, traj, qadr)

@@ -16,7 +16,7 @@ Times in seconds, lengths in metres, angles in radians.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -117,9 +117,12 @@ class Traffic:
 
     def arm_in_the_way(self, a: Action, k: int) -> bool:
         """Whether the goal of arm move ``a`` (step ``k``'s configuration) collides with another
-        arm where that one stands (at the motion planner's penetration). A busy one is waited
+        arm where that one stands (at the motion planner's penetration), or, for an arm moving
+        along a trajectory (:meth:`arm_movers`), where its motion ends. A busy one is waited
         for; an idle one is first sent to its home configuration (the scene's ``home``
-        keyframe), a move out of the way like a mobile robot's parking, and waited for."""
+        keyframe), a move out of the way like a mobile robot's parking, and waited for. An
+        arm leaving the way is no blocker: the move is planned against where it goes and
+        checked in time against its motion (:meth:`check_arm_timed`)."""
         conv = self.ex._conv(a.object, k)
         if not conv.ok:
             return False
@@ -130,6 +133,10 @@ class Traffic:
         model, data = self.ex.scene.model, self.ex.world.data
         view = mujoco.MjData(model)
         view.qpos[:] = data.qpos
+        for _, task in self.arm_movers(a.ee):
+            assert task.traj is not None
+            for i, v in zip(task.qadr, task.traj.sample(task.traj.duration), strict=True):
+                view.qpos[i] = v
         for i, v in zip(self.ex.motions.qadr(cfg.joints), cfg.q, strict=True):
             view.qpos[i] = v
         mujoco.mj_kinematics(model, view)
@@ -151,7 +158,7 @@ class Traffic:
         partners = {step.source.ee, step.target.ee} if step.is_transition else {a.ee}
         blockers -= partners  # the two arms of a hand-over are solved together
         for other in arms - partners:
-            p = data.site(names.tcp_site(other)).xpos
+            p = view.site(names.tcp_site(other)).xpos
             if all(box.lo[i] <= p[i] <= box.hi[i] for i in range(3)):
                 blockers.add(other)
         for other in sorted(blockers):
@@ -168,7 +175,21 @@ class Traffic:
             traj = time_parameterize(JointPath(joints, path.waypoints))
             self.ex.running[other] = Task(a, -1, self.ex.t, traj.duration, traj, qadr, parking=True)
             self.ex._say(f"home {other} gives way to {a.ee}")
+            # it leaves from now on: the move may go in with it, checked in time
+            blockers.discard(other)
         return bool(blockers)
+
+    def arm_movers(self, ee: str) -> list[tuple[str, Task]]:
+        """The other arms moving along a trajectory now (a move, or a move out of the way;
+        not a releasing arm's retreat), by name: an arm move of ``ee`` is planned against
+        where they go and checked in time against their motions."""
+        out = []
+        for e, task in self.ex.running.items():
+            if e == ee or task.traj is None or not self.ex.scene.end_effectors[e].active:
+                continue
+            if task.parking or task.action.type is ActionType.MOVE:
+                out.append((e, task))
+        return sorted(out, key=lambda item: item[0])
 
     def base_view(self, ee: str) -> tuple[mujoco.MjData, tuple[str, ...]]:
         """Where the scene stands for planning a base motion of ``ee``, and what to leave
@@ -274,42 +295,50 @@ class Traffic:
             self.ex.scene, snapshot(self.ex.scene, self.ex.world.data), dict(self.ex.world.holders)
         )
 
-    def arrival_view(self, drive: Task) -> mujoco.MjData:
-        """The scene with the robot of ``drive`` where the drive ends, its load on it (an arm
-        moving in plans its path there)."""
-        assert drive.traj is not None
+    def arrival_view(self, movers: Sequence[tuple[str, Task]]) -> mujoco.MjData:
+        """The scene with the robots of ``movers`` (a mobile partner's drive, arms on their
+        way) where their motions end, their loads on them (an arm moving in plans its path
+        there)."""
         probe = self._probe()
-        end = drive.traj.sample(drive.traj.duration)
-        probe.set_joints(drive.qadr, end, np.zeros(len(end)))
+        for _, task in movers:
+            assert task.traj is not None
+            end = task.traj.sample(task.traj.duration)
+            probe.set_joints(task.qadr, end, np.zeros(len(end)))
         probe.forward()
         return probe.data
 
     def check_arm_timed(
-        self, a: Action, traj: Trajectory, qadr: tuple[int, ...], drive: Task, start: float
+        self,
+        a: Action,
+        traj: Trajectory,
+        qadr: tuple[int, ...],
+        mover: tuple[str, Task],
+        start: float,
     ) -> None:
         """Refuse arm move ``a`` along ``traj`` (joints at ``qadr``) from ``start`` [s] when,
-        before mobile robot ``drive`` is in place, the arm or what it holds touches that robot
-        or its load, sampled every control step with the robot on time and
-        :data:`ARM_DRIVE_LAG` late (where the drive ends, the path is planned: see
-        :meth:`arrival_view`).
+        before robot ``mover`` (its name and running task: a mobile partner's drive, another
+        arm's motion) has arrived, the arm or what it holds touches that robot or its load,
+        sampled every control step with the robot on time and :data:`ARM_DRIVE_LAG` late
+        (where the motion ends, the path is planned: see :meth:`arrival_view`).
 
         Raises:
-            MotionError: "the goal pose is reached only across ..." naming the mobile robot
-                (so the move waits for it).
+            MotionError: "the goal pose is reached only across ..." naming the robot (so the
+                move waits for it).
         """
-        assert drive.traj is not None
+        other, task = mover
+        assert task.traj is not None
         probe = self._probe()
         model, data = self.ex.scene.model, probe.data
         holders = self.ex.world.holders
         mine = {a.ee} | {o for o, h in holders.items() if h.ee == a.ee}
-        other = drive.action.ee
         theirs = {other} | {o for o, h in holders.items() if h.ee == other}
+        what = "drive" if self.drive(other) is not None else "motion"
         zero = np.zeros(len(qadr))
-        for ts in np.arange(start, drive.end + 0.5 * self.ex.dt, self.ex.dt):
+        for ts in np.arange(start, task.end + 0.5 * self.ex.dt, self.ex.dt):
             probe.set_joints(qadr, traj.sample(ts - start), zero)
             for lag in (0.0, ARM_DRIVE_LAG):
-                s = ts - lag - drive.start - drive.delay
-                probe.set_joints(drive.qadr, drive.traj.sample(s), drive.traj.velocity(s))
+                s = ts - lag - task.start - task.delay
+                probe.set_joints(task.qadr, task.traj.sample(s), task.traj.velocity(s))
                 probe.forward()
                 for i in range(data.ncon):
                     c = data.contact[i]
@@ -319,7 +348,7 @@ class Traffic:
                     if (ea in mine and eb in theirs) or (eb in mine and ea in theirs):
                         raise MotionError(
                             a.ee,
-                            f"the goal pose is reached only across {other}'s drive "
+                            f"the goal pose is reached only across {other}'s {what} "
                             f"(they would meet in {ts - self.ex.t:.2f} s)",
                             (other,),
                         )

@@ -8,7 +8,7 @@ shortcutting; every segment of the result is re-checked as a whole
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Literal
 
 import mujoco
@@ -26,12 +26,21 @@ from mhandling.sim.motion.sampling import (
     shortcut,
     solve_path,
 )
+from mhandling.sim.motion.timing import time_optimal
 from mhandling.sim.motion.validity import ArmValidity
 from mhandling.sim.scene.builder import Scene
 
 #: planners :func:`plan_arm` knows
 Planner = Literal["rrtconnect", "rrtstar"]
 
+
+#: paths the executor and the motion durations plan for one arm motion (``tries``) and how
+#: they simplify them: the best of a few fully simplified paths, so that a run's motion takes
+#: about what the plan's durations say whatever the motion planner's seed
+RUN_TRIES = 3
+RUN_SIMPLIFY: Literal["reduce", "full"] = "full"
+#: seed offset between the paths of one query (``tries``)
+TRY_SEED_STEP = 1000
 
 #: joint step [rad] of the quick discrete test that rules out colliding shortcuts before the
 #: whole-segment test
@@ -55,6 +64,7 @@ def plan_arm(
     validity: ArmValidity | None = None,
     verify_step: float | None = None,
     simplify: Literal["reduce", "full"] = "reduce",
+    tries: int = 1,
 ) -> JointPath:
     """A collision-free path of arm ``ee`` from ``q_start`` to ``q_goal`` (joint angles [rad]).
 
@@ -94,6 +104,10 @@ def plan_arm(
         simplify: OMPL's simplification: ``"reduce"`` (``PathSimplifier.reduceVertices`` and
             ``collapseCloseVertices``, cheap; the greedy pass does the rest) or ``"full"``
             (``SimpleSetup.simplifySolution``: shorter paths, about ten times the checks).
+        tries: With RRT-Connect, plan this many paths (seeds ``seed``, ``seed +``
+            :data:`TRY_SEED_STEP`, ...) and keep the fastest one (its time-optimal duration
+            within the limits): one sampled path's length varies a lot with its seed, and the
+            best of a few varies much less (see :data:`RUN_TRIES`).
 
     Returns:
         The path; its first row is ``q_start``, its last ``q_goal``.
@@ -145,6 +159,47 @@ def plan_arm(
     if quick_ok(start, goal) and segment_ok(start, goal):
         return finish([start, goal], "direct")
 
+    found: list[Sequence[np.ndarray]] = []
+    failure: MotionError | None = None
+    for k in range(max(1, tries if planner == "rrtconnect" else 1)):
+        try:
+            found.append(
+                _sampled(
+                    ee, validity, start, goal, planner, timeout, seed + TRY_SEED_STEP * k,
+                    resolution, simplify, segment_ok, quick_ok,
+                )
+            )  # fmt: skip
+        except MotionError as e:
+            failure = failure or e
+    if not found:
+        assert failure is not None
+        raise failure
+    if len(found) == 1:
+        return finish(found[0], planner)
+
+    def duration(points: Sequence[np.ndarray]) -> float:
+        return time_optimal(JointPath(validity.joints, np.array(points))).duration
+
+    return finish(min(found, key=duration), planner)
+
+
+def _sampled(
+    ee: str,
+    validity: ArmValidity,
+    start: np.ndarray,
+    goal: np.ndarray,
+    planner: Planner,
+    timeout: float,
+    seed: int,
+    resolution: float,
+    simplify: Literal["reduce", "full"],
+    segment_ok: Callable[[np.ndarray, np.ndarray], bool],
+    quick_ok: Callable[[np.ndarray, np.ndarray], bool],
+) -> list[np.ndarray]:
+    """One path of OMPL's ``planner`` seeded ``seed``, simplified and shortcut, its segments
+    checked as a whole (see :func:`plan_arm`): its waypoints."""
+    calls0 = validity.calls
+    n = len(validity.joints)
     space = real_vector_space(validity.lower, validity.upper)
     is_valid = validity.is_valid
 
@@ -179,7 +234,7 @@ def plan_arm(
         points[0], points[-1] = start, goal
         kept = shortcut(points, segment_ok, quick_ok)
         if kept is not None:
-            return finish(kept, planner)
+            return kept
     raise MotionError(
         ee,
         f"every path found crossed obstacles between OMPL's checks ({planner}, "
