@@ -361,6 +361,7 @@ class Executor:
         """Finish what is done, replan, dispatch and start what may start, until nothing
         changes at this instant."""
         changed = True
+        blocked: set[str] = set()  # moves that found their goal taken at this instant
         while changed:
             changed = False
             for ee, task in list(self.running.items()):
@@ -387,11 +388,17 @@ class Executor:
                 if started is None:  # its goal is taken for now: try again later
                     q.appendleft(item)
                     self.retry_at[ee] = self.t + WAIT_STEP
+                    blocked.add(ee)
                     continue
                 task = started
                 self.running[ee] = task
                 self._say(f"{'skip' if task.skipped else 'start'} {item.action}")
                 changed = True
+                # what just started may free the goals found taken (an arm lifting an object
+                # off a tray): those moves try again at once
+                for other in blocked - {ee}:
+                    self.retry_at.pop(other, None)
+                blocked.clear()
             for ee in order:  # an idle mobile robot drives near its next goal, if taken
                 if not self.scene.end_effectors[ee].active and self.traffic.stage(ee):
                     changed = True

@@ -246,6 +246,10 @@ class Motions:
         for mover in movers:
             self.ex.traffic.check_arm_timed(a, traj, qadr, mover, t)
         if set(joints) == set(base_joints(a.ee)):
+            # the arms on their way stand where they go in the drive's view: checked in time
+            for mover in self.ex.traffic.arm_movers(a.ee):
+                self.ex.traffic.check_arm_timed(a, traj, qadr, mover, t)
+        if set(joints) == set(base_joints(a.ee)):
             t = self._drive_start(a.ee, traj, t)
         return Task(a, k, t, traj.duration, traj, qadr)
 

@@ -194,20 +194,24 @@ class Traffic:
     def base_view(self, ee: str) -> tuple[mujoco.MjData, tuple[str, ...]]:
         """Where the scene stands for planning a base motion of ``ee``, and what to leave
         out: another mobile robot stands where it is, or, driving, where its drive ends (the
-        timed check, :meth:`check_timed`, sees it on its way); the objects on the trays of
-        driving robots and of ``ee`` are left out."""
+        timed check, :meth:`check_timed`, sees it on its way); an arm moving along a
+        trajectory (:meth:`arm_movers`) stands where its motion ends, with what it carries
+        (the drive is checked in time against its motion, :meth:`check_arm_timed`); the
+        objects on the trays of driving robots and of ``ee`` are left out."""
         exclude = [o for o, h in self.ex.world.holders.items() if h.ee == ee]
-        view = mujoco.MjData(self.ex.scene.model)
-        view.qpos[:] = self.ex.world.data.qpos
+        probe = self._probe()
         for e, task in self.ex.running.items():
             if e == ee or self.drive(e) is None or task.traj is None:
                 continue
             exclude += [o for o, h in self.ex.world.holders.items() if h.ee == e]
             at = task.traj.sample(task.traj.duration)
-            for i, v in zip(task.qadr, at, strict=True):
-                view.qpos[i] = v
-        mujoco.mj_forward(self.ex.scene.model, view)
-        return view, tuple(exclude)
+            probe.set_joints(task.qadr, at, np.zeros(len(at)))
+        for _, task in self.arm_movers(ee):
+            assert task.traj is not None
+            at = task.traj.sample(task.traj.duration)
+            probe.set_joints(task.qadr, at, np.zeros(len(at)))
+        probe.forward()
+        return probe.data, tuple(exclude)
 
     def keep_clear(self, ee: str) -> dict[str, float]:
         """Per other mobile robot, the distance [m] a drive of ``ee`` is first planned to keep
