@@ -338,3 +338,57 @@ def test_late_timing_keeps_each_hold_in_its_gap(
     domain = line_factory(arms, mobiles, objects, seed)
     for timing in ("late", "early"):
         assert validate_plan(plan_domain(domain, planner, timing=timing), domain) == []
+
+
+def _table_hand_over() -> Domain:
+    """Arm ``giver`` puts the part on the table in w1; arm ``taker``, waiting in w0, takes it
+    there and puts it on table B in w0."""
+    ees = (
+        EndEffector("A", "table", False, 1),
+        EndEffector("giver", "arm", True, 1, "w0", {("w0", "w1"): 2.0, ("w1", "w0"): 2.0}),
+        EndEffector("T", "table", False, 1),
+        EndEffector("taker", "arm", True, 1, "w0", {("w0", "w1"): 1.5, ("w1", "w0"): 1.5}),
+        EndEffector("B", "table", False, 1),
+    )
+    arcs = (
+        Arc(State("A", "g", "w0"), State("giver", "g", "w0"), 1.0),
+        Arc(State("giver", "g", "w0"), State("giver", "g", "w1"), 2.0),
+        Arc(State("giver", "g", "w1"), State("T", "g", "w1"), 1.0),
+        Arc(State("T", "g", "w1"), State("taker", "g", "w1"), 1.0),
+        Arc(State("taker", "g", "w1"), State("taker", "g", "w0"), 1.5),
+        Arc(State("taker", "g", "w0"), State("B", "g", "w0"), 1.0),
+    )
+    obj = ObjectSpec("part", 0.0, State("A", "g", "w0"), State("B", "g", "w0"), arcs)
+    return Domain("table_hand_over", ees, (Workspace("w0"), Workspace("w1")), (obj,)).check()
+
+
+@pytest.mark.parametrize("timing", ["early", "late"])
+@pytest.mark.parametrize("planner", ["sipp", "paper"])
+def test_an_arm_drawing_back_is_followed_by_the_taker_only_once_it_let_go(
+    planner: str, timing: str
+) -> None:
+    """Nominal domains let the taker travel in while the giver still lets go: it takes the
+    part when it is down (t = 4 s). With the arms drawing back (motion durations), the taker
+    travels there (1.5 s) only once the giver's transition is over: it takes it at 5.5 s, the
+    plan stays valid, and every later step moves by the same 1.5 s."""
+    nominal = _table_hand_over()
+    drawing = nominal.drawing_back("arm")
+    assert [e.draws_back for e in drawing.end_effectors] == [False, True, False, True, False]
+    take = State("T", "g", "w1")
+    before = plan_domain(nominal, planner, timing=timing)
+    after = plan_domain(drawing, planner, timing=timing)
+    start = {
+        name: next(s.start for s in p.object("part").steps if s.source == take)
+        for name, p in (("before", before), ("after", after))
+    }
+    assert start == pytest.approx({"before": 4.0, "after": 5.5})
+    assert after.makespan == pytest.approx(before.makespan + 1.5)
+    assert validate_plan(after, drawing) == []
+
+
+def test_drawing_back_is_kept_in_the_domain_json() -> None:
+    from mhandling.planning.domain import domain_from_json
+
+    drawing = _table_hand_over().drawing_back("arm")
+    again = domain_from_json(drawing.to_json(), "<test>")
+    assert again.ee("taker").draws_back and not again.ee("T").draws_back

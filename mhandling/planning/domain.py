@@ -91,6 +91,12 @@ class EndEffector:
         home: Workspace where a movable end-effector starts, or ``None`` (starts anywhere).
         travel: Empty-travel durations [s] between workspaces, as listed; use
             :meth:`Domain.travel_time` for the shortest chain of listed ones.
+        draws_back: An arm that draws back after letting an object go, where another such arm
+            may come next: it starts travelling to take an object that another one put down
+            in the same workspace only once that one has let go and drawn back (the end of
+            the transition that put it there), as the executor runs it. The motion durations
+            set it on the arms (:meth:`Domain.drawing_back`); the nominal domains leave it
+            unset, so that the paper's plans stay as they are.
     """
 
     name: str
@@ -99,6 +105,7 @@ class EndEffector:
     capacity: int
     home: str | None = None
     travel: Mapping[tuple[str, str], float] = field(default_factory=dict)
+    draws_back: bool = False
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -112,6 +119,8 @@ class EndEffector:
             out["travel"] = [
                 {"from": a, "to": b, "duration": d} for (a, b), d in sorted(self.travel.items())
             ]
+        if self.draws_back:
+            out["draws_back"] = True
         return out
 
 
@@ -251,6 +260,14 @@ class Domain:
             table.update({(a, b): d for (name, a, b), d in travel.items() if name == e.name})
             ees.append(replace(e, travel=table))
         return Domain(self.scenario, tuple(ees), self.workspaces, objects)
+
+    def drawing_back(self, kind: str = "arm") -> Domain:
+        """The same domain with :attr:`EndEffector.draws_back` set on the end-effectors of
+        ``kind``."""
+        ees = tuple(
+            replace(e, draws_back=True) if e.kind == kind else e for e in self.end_effectors
+        )
+        return Domain(self.scenario, ees, self.workspaces, self.objects)
 
     def with_objects(self, objects: Iterable[ObjectSpec]) -> Domain:
         """The same factory with another queue of objects."""
@@ -470,7 +487,10 @@ def domain_from_json(data: Any, source: str) -> Domain:
             _check_duration(d, source, f"{te}.duration")
             travel[(a, b)] = float(d)
         kind = r.name(m.get("kind", "end_effector"), f"{entry}.kind")
-        ees.append(EndEffector(name, kind, movable, capacity, home, travel))
+        draws_back = m.get("draws_back", False)
+        if not isinstance(draws_back, bool):
+            raise DomainError(source, f"{entry}.draws_back", "must be true or false")
+        ees.append(EndEffector(name, kind, movable, capacity, home, travel, draws_back))
     wss = []
     for i, raw in enumerate(r.seq(r.require(top, "workspaces", ""), "workspaces")):
         entry = f"workspaces[{i}]"

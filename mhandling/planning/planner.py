@@ -18,7 +18,7 @@ from mhandling.errors import PlanningError
 from mhandling.options import QUEUE_PLANNERS, TIME_TOL, Planner, Timing
 from mhandling.planning.domain import Arc, Domain, ObjectSpec, State
 from mhandling.planning.graph import SearchGraph
-from mhandling.planning.search import SEARCHES, Found, Search, TimedPath
+from mhandling.planning.search import SEARCHES, Found, Search, TimedPath, put_down_by_other
 from mhandling.planning.timeline import INF, Hold, Timeline, build_timelines
 from mhandling.plans.commands import merge_commands
 from mhandling.plans.plan import ObjectPlan, Plan, Status, Step, holds_of
@@ -352,7 +352,10 @@ def shift_late(found: Found, timelines: Mapping[str, Timeline]) -> TimedPath:
     one rounding step before its gap's ``lo`` (the search's start recovered as
     ``arrival - duration``) found none, so the shift went unbounded past the next object's take
     of the same robot (two objects on one capacity-1 end-effector, or a take before its
-    release plus travel). Arrivals stay as found: the last step does not move.
+    release plus travel). Arrivals stay as found: the last step does not move. A step that
+    puts the object down where another arm takes it next
+    (:func:`~mhandling.planning.search.put_down_by_other`) stays too: that arm's travel starts
+    at its end.
     """
     path = found.path
     out: TimedPath = list(path)
@@ -373,6 +376,8 @@ def shift_late(found: Found, timelines: Mapping[str, Timeline]) -> TimedPath:
         new_tau = max(tau, end - arc.duration)
         if new_tau - tau < TIME_TOL:
             new_tau = tau
+        if k + 1 < len(path) and put_down_by_other(arc, path[k + 1][0], timelines):
+            new_tau = tau  # the taker's travel there starts at its end: it stays
         out[k] = (arc, new_tau)
         if arc.source.ee != arc.target.ee:
             next_take[arc.target.ee] = (new_tau, arc.source.workspace)

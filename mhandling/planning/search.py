@@ -99,7 +99,7 @@ def sipp_search(
 
     def advance(cur: _Cursor, k: int) -> None:
         """Queue the first usable gap of the taker from index ``k`` on, if any."""
-        _parent, arc, tid, t, latest, tl_j, own = cur
+        _parent, arc, tid, t, latest, tl_j, own, put = cur
         ws = arc.source.workspace
         gaps_j = tl_j.gaps
         w_dur = arc.duration
@@ -114,6 +114,8 @@ def sipp_search(
             tau = max(t, tl_j.start_for(gj, ws))
             if own is not None:
                 tau = max(tau, own[0] + tl_j.travel(own[1], ws))
+            if put and gj.lo < t:
+                tau = max(tau, t + tl_j.travel(gj.lo_ws, ws))
             if tau > latest + TIME_TOL or tau + w_dur > gj.hi + TIME_TOL:
                 continue
             if not is_goal and tau + stay > gj.hi + TIME_TOL:
@@ -171,14 +173,32 @@ def sipp_search(
                 continue
             tl_j = timelines[arc.target.ee]
             own = released[key].get(tl_j.ee.name) if tl_j.tracks_travel else None
-            advance((key, arc, tid, t, latest, tl_j, own), tl_j.first_gap_after(t))
+            put = put_down_by_other(parents[key][1], arc, timelines)
+            advance((key, arc, tid, t, latest, tl_j, own, put), tl_j.first_gap_after(t))
     return None
 
 
 _Key = tuple[int, float]
 #: A lazily expanded transition: (parent key, arc, target id, parent's arrival, latest start,
-#: taker's timeline, the object's own last release of the taker or None).
-_Cursor = tuple[object, Arc, int, float, float, Timeline, "tuple[float, str] | None"]
+#: taker's timeline, the object's own last release of the taker or None, whether the taker
+#: travels only after the arrival: :func:`put_down_by_other`).
+_Cursor = tuple[object, Arc, int, float, float, Timeline, "tuple[float, str] | None", bool]
+
+
+def put_down_by_other(into: Arc | None, arc: Arc, timelines: Mapping[str, Timeline]) -> bool:
+    """Whether transition ``arc`` takes an object that transition ``into`` (the arc that
+    brought it to its holder, None at the start) put down in the same workspace, both
+    end-effectors drawing back (:attr:`~mhandling.planning.domain.EndEffector.draws_back`)
+    and different: the taker then starts its travel there only at the object's arrival."""
+    if into is None or into.source.ee == into.target.ee:
+        return False
+    giver, taker = into.source.ee, arc.target.ee
+    return (
+        giver != taker
+        and into.source.workspace == arc.source.workspace
+        and timelines[giver].ee.draws_back
+        and timelines[taker].ee.draws_back
+    )
 
 
 def paper_search(
@@ -237,9 +257,18 @@ def _paper_search(
                     tau = _penalised_start(
                         tl_j, ws, max(tau, own[0] + tl_j.travel(own[1], ws)), hold
                     )
+                found = tl_j.gap_at(tau)
+                if (
+                    found is not None
+                    and found.lo < t
+                    and put_down_by_other(parents[state][1], arc, timelines)
+                ):
+                    later = t + tl_j.travel(found.lo_ws, ws)
+                    if later > tau:
+                        tau = _penalised_start(tl_j, ws, later, hold)
+                        found = tl_j.gap_at(tau)
                 if tau + w_dur > tl_i.end_for(gap, ws) + TIME_TOL:
                     continue  # the holder would keep the object into one of its busy intervals
-                found = tl_j.gap_at(tau)
                 if found is None or tau + w_dur > found.hi + TIME_TOL:
                     continue
                 new_gap = found

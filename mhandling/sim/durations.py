@@ -263,10 +263,13 @@ class MotionDurations:
     infeasible: frozenset[tuple[str, State, State]] = frozenset()
 
     def apply(self, domain: Domain, *, feasible: bool = False) -> Domain:
-        """``domain`` with these durations; with ``feasible``, without the arcs the robots
-        cannot realise (what a planner without the kinematic check needs, such as the
-        expert in abstract mode)."""
-        return domain.with_durations(self.arcs, self.travel, self.infeasible if feasible else ())
+        """``domain`` with these durations, its arms drawing back as the executor's do
+        (:attr:`~mhandling.planning.domain.EndEffector.draws_back`: an arm travels to an
+        object another arm put down in its workspace once that one has drawn back); with
+        ``feasible``, without the arcs the robots cannot realise (what a planner without the
+        kinematic check needs, such as the expert in abstract mode)."""
+        timed = domain.with_durations(self.arcs, self.travel, self.infeasible if feasible else ())
+        return timed.drawing_back("arm")
 
 
 def _listed(config: _Config | None) -> list[_Config]:
