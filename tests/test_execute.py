@@ -161,3 +161,27 @@ def test_every_merged_action_knows_its_step_and_a_plan_read_from_json_gets_them_
     assert {a.step for c in read.commands for a in c.actions} == {None}
     steps = [a.step for c in with_steps(domain_of(scenario), read).commands for a in c.actions]
     assert steps == [a.step for c in plan.commands for a in c.actions]
+
+
+def test_an_arm_moves_in_while_the_pallet_brings_the_object() -> None:
+    # assembly_chain, cylinder1 alone: the pallet carries it from belt1 to belt5, and arm5
+    # moves in to take it while the pallet still slides in (planned where the pallet stops,
+    # started to arrive with it, checked against it at every control step), as the plan has
+    # them meet; it waited for the pallet to arrive before
+    sc = load_scenario(bundled_scenarios()["assembly_chain"])
+    report = _run(dataclasses.replace(sc, objects=sc.objects[:1]))
+    _check_complete(report)
+
+    def executed(ee: str, workspace: str, loaded: bool) -> ExecutedAction:
+        return next(
+            x
+            for x in report.actions
+            if x.action.ee == ee
+            and x.action.workspace == workspace
+            and x.action.type is ActionType.MOVE
+            and x.action.loaded == loaded
+        )
+
+    arm, pallet = executed("arm5", "belt5", False), executed("conveyor", "belt5", True)
+    assert pallet.start < arm.start < pallet.end <= arm.end
+    assert arm.end - pallet.end <= traffic.ARM_DRIVE_LAG + 0.2  # arrives with it

@@ -445,11 +445,12 @@ class Executor:
 
     def _waits(self, item: Queued) -> bool:
         """Whether ``item`` must wait: for the end of its object's previous transfer (the
-        giver's retreat included), or, an arm's move, for its transfer partner (a pallet, or a
+        giver's retreat included), or, an arm's move, for its transfer partner (a pallet or a
         mobile robot whose move cannot be checked in time against it:
         :meth:`Traffic.partner_drive <mhandling.sim.execution.traffic.Traffic.partner_drive>`)
         to finish its move into place, or to start it when it is next in the partner's
-        queue."""
+        queue (once a pallet's move runs, the arm starts to arrive with it:
+        :meth:`Traffic.meet_pallet <mhandling.sim.execution.traffic.Traffic.meet_pallet>`)."""
         a = item.action
         if a.object in self.failed:
             return False

@@ -236,7 +236,9 @@ class Motions:
         else:
             path = JointPath(joints, np.vstack([q0, q1]))
         traj = time_optimal(path, valid=valid)
-        if drive is not None:
+        if drive is not None and self.ex.traffic.pallet_move(drive.action.ee) is drive:
+            t = self.ex.traffic.meet_pallet(a, traj, qadr, drive, t)  # arrives with the pallet
+        elif drive is not None:
             self.ex.traffic.check_arm_timed(a, traj, qadr, drive, t)
         if set(joints) == set(base_joints(a.ee)):
             t = self._drive_start(a.ee, traj, t)

@@ -8,7 +8,9 @@ for a spot (a swap: the one standing in the way parks aside first). Floor space 
 time: a mobile robot's drive is planned against where the others stand or where their running
 drives end, and its timed trajectory is checked against their timed trajectories (footprint
 rectangles kept :data:`BASE_CLEARANCE` apart at every control step); a drive that would meet
-one waits. It owns the parking record and the footprints; the rest it reads from its executor.
+one waits. An arm moving in to a hand-over with a conveyor's pallet on its way there starts so
+as to arrive with it (:meth:`Traffic.meet_pallet`). It owns the parking record and the
+footprints; the rest it reads from its executor.
 
 Times in seconds, lengths in metres, angles in radians.
 """
@@ -252,15 +254,25 @@ class Traffic:
                     (e,),
                 )
 
+    def pallet_move(self, ee: str) -> Task | None:
+        """The running task of conveyor ``ee`` when its pallet moves along a trajectory,
+        else None."""
+        task = self.ex.running.get(ee)
+        info = self.ex.scene.end_effectors.get(ee)
+        if task is None or task.traj is None or info is None or info.model != "conveyor":
+            return None
+        return task
+
     def partner_drive(self, a: Action, k: int) -> Task | None:
-        """The running drive of the mobile robot that arm move ``a`` (step ``k``) meets in
-        its workspace: the transfer partner bringing ``a``'s object there, or coming there to
-        take it; None when there is none (the arm waits for no drive)."""
+        """The running drive of the mobile robot, or the running move of the conveyor's
+        pallet, that arm move ``a`` (step ``k``) meets in its workspace: the transfer partner
+        bringing ``a``'s object there, or coming there to take it; None when there is none
+        (the arm waits for no drive)."""
         step = self.ex.steps[a.object][k]
         if not step.is_transition:
             return None
         partner = step.target.ee if step.source.ee == a.ee else step.source.ee
-        task = self.drive(partner)
+        task = self.drive(partner) or self.pallet_move(partner)
         if task is None or task.parking:
             return None
         if task.action.object != a.object or task.action.workspace != a.workspace:
@@ -323,6 +335,27 @@ class Traffic:
                             f"(they would meet in {ts - self.ex.t:.2f} s)",
                             (other,),
                         )
+
+    def meet_pallet(
+        self, a: Action, traj: Trajectory, qadr: tuple[int, ...], move: Task, now: float
+    ) -> float:
+        """When [s] arm move ``a`` along ``traj`` (joints at ``qadr``) starts, to meet the
+        pallet on its running ``move`` as a plan has them meet: the arm arrives when the
+        pallet does (now when it is too late for that), or later by as many control steps as
+        it takes for the arm and what it holds not to touch the pallet or its load on the way
+        in (:meth:`check_arm_timed`; at the latest :data:`ARM_DRIVE_LAG` after the pallet
+        has arrived)."""
+        dt = self.ex.dt
+        late = move.end + ARM_DRIVE_LAG
+        start = now + dt * max(0, math.ceil((move.end - traj.duration - now) / dt - 1e-6))
+        while start < late:
+            try:
+                self.check_arm_timed(a, traj, qadr, move, start)
+            except MotionError:
+                start += dt
+                continue
+            return start
+        return late
 
     def idle(self, ee: str) -> bool:
         """Whether mobile robot ``ee`` has no running and no queued action."""
