@@ -258,7 +258,8 @@ def test_objects_do_not_slide_or_roll_on_moving_holders(scenario: str) -> None:
             scene, world.data, mover, q0 + np.array([0.0, -1.0, 1.2]), exclude=tuple(riders)
         )
     else:
-        path = JointPath(joints, np.vstack([q0, q0 + 0.6, q0 - 0.6]))
+        # from its home at belt1, an end of its travel: 1.2 m forward, 0.6 m back
+        path = JointPath(joints, np.vstack([q0, q0 + 1.2, q0 + 0.6]))
     _track(world, path)
     world.settle()
     for obj in riders:

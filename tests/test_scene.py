@@ -124,6 +124,22 @@ def test_objects_rest_on_their_holders_turned_by_their_grasp() -> None:
     assert abs(data.body(scene.objects["peg"].body).xmat.reshape(3, 3)[2, 2]) < 1e-3  # still lying
 
 
+def test_a_conveyors_pallet_starts_under_its_home_workspace() -> None:
+    # assembly_chain: the plan has the pallet at belt1 at the start (its home); the scene's
+    # home had it at the middle of the belt, and its first move took 5.8 s that no plan knew
+    scene = scene_of("assembly_chain")
+    data = scene.data_at_home()
+    centre = scene.scenario.workspace("belt1").box.centre
+    site = data.site(scene.end_effectors["conveyor"].hold_site).xpos
+    assert site[:2] == pytest.approx(centre[:2], abs=1e-6)
+    drive = scene.model.actuator("conveyor/pallet_drive").id
+    slide = scene.model.joint("conveyor/pallet_slide").qposadr[0]
+    assert scene.home_ctrl[drive] == pytest.approx(scene.home[slide])  # held there in dynamics
+    for _ in range(100):
+        mujoco.mj_step(scene.model, data)
+    assert data.qpos[slide] == pytest.approx(scene.home[slide], abs=1e-3)
+
+
 # ----------------------------------------------------------------- bad input
 
 

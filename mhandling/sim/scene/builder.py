@@ -227,6 +227,11 @@ def _build_scene(scenario: Scenario, check: bool) -> Scene:
     home1, _ = _home_vectors(model1, ees, base_qpos, {})
     data1.qpos[:] = home1
     mujoco.mj_forward(model1, data1)
+    pallets = _pallet_homes(scenario, model1, data1, ees)
+    if pallets:  # under their home workspaces, before objects are put on them
+        home1, _ = _home_vectors(model1, ees, base_qpos, {}, pallets)
+        data1.qpos[:] = home1
+        mujoco.mj_forward(model1, data1)
 
     objects: dict[str, ObjectInfo] = {}
     object_qpos: dict[str, np.ndarray] = {}
@@ -248,7 +253,7 @@ def _build_scene(scenario: Scenario, check: bool) -> Scene:
         object_qpos[entry.name] = pose
     model = _compile(spec, scenario)
     home, ctrl = _home_vectors(
-        model, ees, base_qpos, {o: (objects[o].joint, q) for o, q in object_qpos.items()}
+        model, ees, base_qpos, {o: (objects[o].joint, q) for o, q in object_qpos.items()}, pallets
     )
     for key in list(spec.keys):
         spec.delete(key)
@@ -456,14 +461,37 @@ def _initial_pose(
     return np.array([x, y, z, *quat])
 
 
+def _pallet_homes(
+    scenario: Scenario, model: mujoco.MjModel, data: mujoco.MjData, ees: Mapping[str, EEInfo]
+) -> dict[str, float]:
+    """Per conveyor with a home workspace, the position [m] of its pallet's slide that puts
+    the pallet under the workspace's centre (within its travel), in ``data`` (kinematics
+    done): where a plan has it at the start."""
+    out: dict[str, float] = {}
+    for ee in scenario.end_effectors:
+        info = ees[ee.name]
+        if info.model != "conveyor" or ee.home is None:
+            continue
+        joint = model.joint(f"{names.prefix(ee.name)}pallet_slide")
+        axis = data.xmat[int(joint.bodyid[0])].reshape(3, 3) @ np.asarray(joint.axis)
+        centre = np.asarray(scenario.workspace(ee.home).box.centre)
+        offset = centre - data.site(info.hold_site).xpos
+        q = float(data.qpos[int(joint.qposadr[0])]) + float(offset @ axis)
+        lo, hi = (float(v) for v in joint.range)
+        out[ee.name] = min(max(q, lo), hi)
+    return out
+
+
 def _home_vectors(
     model: mujoco.MjModel,
     ees: Mapping[str, EEInfo],
     base_qpos: Mapping[str, float],
     objects: Mapping[str, tuple[str, np.ndarray]],
+    pallets: Mapping[str, float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """qpos and ctrl of the scene's home: arms at their model's home posture, grippers open,
-    mobile robots at their base poses, objects at their initial poses."""
+    mobile robots at their base poses, conveyors' pallets at ``pallets`` (by end-effector,
+    [m] along the belt; default: the model's), objects at their initial poses."""
     qpos = model.qpos0.copy()
     ctrl = np.zeros(model.nu)
     arm_home = _arm_home()
@@ -481,6 +509,10 @@ def _home_vectors(
         qpos[model.jnt_qposadr[model.joint(jname).id]] = value
         act = jname.replace("/base_", "/actuator_base_")
         ctrl[model.actuator(act).id] = value
+    for ee, q in (pallets or {}).items():
+        prefix = names.prefix(ee)
+        qpos[model.jnt_qposadr[model.joint(f"{prefix}pallet_slide").id]] = q
+        ctrl[model.actuator(f"{prefix}pallet_drive").id] = q
     for joint, q in objects.values():
         adr = model.jnt_qposadr[model.joint(joint).id]
         qpos[adr : adr + 7] = q
