@@ -16,7 +16,8 @@ executor's planners (:func:`~mhandling.sim.motion.arm.plan_arm`,
   an arm carries the object in its gripper at its grasp there (its pose in that transition,
   first from the object's initial state), checked against everything as the executor checks
   it (:class:`~mhandling.sim.motion.validity.ArmValidity` with ``held_object``), with the
-  mobile robots of both transitions standing where they give or take it;
+  mobile robots and conveyors' pallets of both transitions standing where they give or take
+  it;
 - the empty travel of a movable end-effector from workspace ``a`` to ``b``: from where it is
   after letting an object go in ``a`` (an arm: the end of its retreat) to its configuration
   taking one in ``b``; for an arm also from ``a`` to itself (the plan's nominal travel counts
@@ -24,7 +25,7 @@ executor's planners (:func:`~mhandling.sim.motion.arm.plan_arm`,
   and travel has one duration per pair of workspaces: of all the pairs, the one whose
   straight motion takes the median time is planned; an arm plans it with the object it goes
   to take at its pose there, no obstacle to the gripper, one to the links (``take_object``),
-  and the mobile robot that gives it standing there.
+  and the mobile robot or pallet that gives it standing there.
 
 Arm motions are timed with the executor's validity test of the timed motion
 (``time_optimal(path, valid=validity.segment_valid)``).
@@ -81,7 +82,7 @@ _Taking = tuple[_Config, str | None, Pose | None, tuple[_Config, ...]]
 BUNDLED_CACHE = "motion_durations.db"
 
 #: version of the rules above; part of the fingerprint, so that a change recomputes
-METHOD = 5
+METHOD = 6
 
 
 @dataclass
@@ -327,11 +328,16 @@ def compute_durations(
         return tuple(cfg.joints), np.asarray(cfg.q, dtype=float)
 
     def mobiles(c: StepConversion, ee: str) -> tuple[_Config, ...]:
-        """Where the mobile robots of ``c`` other than ``ee`` stand in it."""
+        """Where the mobile robots and conveyors' pallets of ``c`` other than ``ee`` stand in
+        it."""
         return tuple(
             (tuple(x.joints), np.asarray(x.q, dtype=float))
             for x in c.configs
-            if x.ee != ee and scene.end_effectors[x.ee].kind == "mobile"
+            if x.ee != ee
+            and (
+                scene.end_effectors[x.ee].kind == "mobile"
+                or scene.end_effectors[x.ee].model == "conveyor"
+            )
         )
 
     arcs: dict[tuple[str, State, State], float] = {}
