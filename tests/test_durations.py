@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
+import numpy as np
 import pytest
 
 from mhandling.io.database import read_motion_durations
@@ -18,8 +19,11 @@ from mhandling.io.resources import bundled_scenarios
 from mhandling.io.scenario import Scenario, load_scenario
 from mhandling.options import Durations
 from mhandling.pipeline import RunModeError, plan_with_kinematics
+from mhandling.planning.domain import State
+from mhandling.plans.plan import Step
 from mhandling.sim import durations as durations_mod
-from mhandling.sim.durations import fingerprint, motion_durations
+from mhandling.sim.durations import MotionTimer, compute_durations, fingerprint, motion_durations
+from mhandling.sim.grasp.checker import make_checker
 from mhandling.sim.scene.builder import Scene, build_scene
 
 NAME = "two_arms_two_mobiles"
@@ -198,3 +202,44 @@ def test_the_bundled_scenarios_durations_ship_precomputed(name: str) -> None:
         con.close()
     assert stored is not None, f"{name}: run scripts/bundled_durations.py {name}"
     assert stored.arcs
+
+
+def test_an_arm_is_timed_around_the_pallet_that_gave_it_the_object() -> None:
+    # assembly_chain: arm5 takes cylinder1 off the pallet at belt5 and carries it to the
+    # output, around the pallet (its rims) standing there, as the executor runs it (3.11 s on
+    # seed 0); with no pallet there it was timed 1.56 s
+    sc = load_scenario(bundled_scenarios()["assembly_chain"])
+    scene = build_scene(sc)
+    domain = domain_of(sc)
+    give = (State("conveyor", "bottom", "belt5"), State("arm5", "top", "belt5"))
+    carry = (State("arm5", "top", "belt5"), State("arm5", "top", "output"))
+    obj = next(o for o in domain.objects if o.name == "cylinder1")
+    arcs = tuple(a for a in obj.arcs if a.key in (give, carry))
+    assert len(arcs) == 2
+    small = dataclasses.replace(
+        domain,
+        objects=(dataclasses.replace(obj, arcs=arcs),),
+        end_effectors=tuple(dataclasses.replace(e, travel={}) for e in domain.end_effectors),
+    )
+    checker = make_checker(scene)
+    timed = compute_durations(scene, small, checker=checker).arcs[("cylinder1", *carry)]
+    taken = checker.convert("cylinder1", Step(*give, 0.0, 1.0))
+    goal = checker.convert("cylinder1", Step(*carry, 0.0, 1.0)).config("arm5")
+    start = taken.config("arm5")
+    pallet = taken.config("conveyor")
+    home = scene.home[scene.model.joint("conveyor/pallet_slide").qposadr[0]]
+    assert abs(pallet.q[0] - home) > 1.0  # at belt5, far from its home at belt1
+    alone = MotionTimer(scene).motion(
+        "arm5", start.joints, start.q, goal.q, "cylinder1", pose=taken.object_pose, loaded=True
+    )
+    there = MotionTimer(scene).motion(
+        "arm5",
+        start.joints,
+        start.q,
+        goal.q,
+        "cylinder1",
+        pose=taken.object_pose,
+        loaded=True,
+        stand=[(tuple(pallet.joints), np.asarray(pallet.q))],
+    )
+    assert timed == pytest.approx(there) and there > alone + 0.5
