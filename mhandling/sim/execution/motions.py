@@ -172,6 +172,7 @@ class Motions:
             self.ex.world.approach(a.object, a.ee)
         valid: Callable[[np.ndarray, np.ndarray], bool] | None = None  # of the timed motion
         movers: list[tuple[str, Task]] = []
+        drive: Task | None = None
         if info.active:
             # moving in while the partner drives in and other arms move: planned where they
             # will be, timed below
@@ -243,8 +244,13 @@ class Motions:
         else:
             path = JointPath(joints, np.vstack([q0, q1]))
         traj = time_optimal(path, valid=valid)
+        pallet = drive is not None and self.ex.traffic.pallet_move(drive.action.ee) is drive
+        if pallet:
+            assert drive is not None
+            t = self.ex.traffic.meet_pallet(a, traj, qadr, drive, t)  # arrives with the pallet
         for mover in movers:
-            self.ex.traffic.check_arm_timed(a, traj, qadr, mover, t)
+            if not (pallet and mover[1] is drive):
+                self.ex.traffic.check_arm_timed(a, traj, qadr, mover, t)
         if set(joints) == set(base_joints(a.ee)):
             # the arms on their way stand where they go in the drive's view: checked in time
             for mover in self.ex.traffic.arm_movers(a.ee):
