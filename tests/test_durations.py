@@ -206,8 +206,8 @@ def test_the_bundled_scenarios_durations_ship_precomputed(name: str) -> None:
 
 def test_an_arm_is_timed_around_the_pallet_that_gave_it_the_object() -> None:
     # assembly_chain: arm5 takes cylinder1 off the pallet at belt5 and carries it to the
-    # output, around the pallet (its rims) standing there, as the executor runs it (3.11 s on
-    # seed 0); with no pallet there it was timed 1.56 s
+    # output, around the pallet (its rims) standing there, as the executor runs it (1.92 s,
+    # the best of 3 paths; 3.11 s with one); with no pallet there it is timed 1.56 s
     sc = load_scenario(bundled_scenarios()["assembly_chain"])
     scene = build_scene(sc)
     domain = domain_of(sc)
@@ -242,4 +242,4 @@ def test_an_arm_is_timed_around_the_pallet_that_gave_it_the_object() -> None:
         loaded=True,
         stand=[(tuple(pallet.joints), np.asarray(pallet.q))],
     )
-    assert timed == pytest.approx(there) and there > alone + 0.5
+    assert timed == pytest.approx(there) and there > alone + 0.25

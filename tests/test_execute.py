@@ -185,3 +185,27 @@ def test_an_arm_moves_in_while_the_pallet_brings_the_object() -> None:
     arm, pallet = executed("arm5", "belt5", False), executed("conveyor", "belt5", True)
     assert pallet.start < arm.start < pallet.end <= arm.end
     assert arm.end - pallet.end <= traffic.ARM_DRIVE_LAG + 0.2  # arrives with it
+
+
+def test_an_arm_moves_in_while_another_arm_moves_away() -> None:
+    # dual_arm_table with motion durations: the right arm sets cylinder_upright down in w2 and
+    # leaves for w1; the left arm, which takes it there next, starts at once (planned where
+    # the right arm's motion ends, checked against that motion at every control step) instead
+    # of waiting until the right arm's gripper has left w2 (0.65 s later, before)
+    sc = load_scenario(bundled_scenarios()["dual_arm_table"])
+    planned = plan_with_kinematics(sc, durations="motion")
+    report = execute_kinematic(planned.scene, planned.plan)
+    _check_complete(report)
+
+    def move(ee: str, obj: str, workspace: str) -> ExecutedAction:
+        return next(
+            x
+            for x in report.actions
+            if (x.action.ee, x.action.object, x.action.workspace) == (ee, obj, workspace)
+            and x.action.type is ActionType.MOVE
+            and not x.action.loaded
+        )
+
+    leaves = move("right_arm", "cylinder_flipped", "w1")
+    comes = move("left_arm", "cylinder_upright", "w2")
+    assert abs(comes.start - leaves.start) <= 0.05 and comes.start < leaves.end

@@ -475,3 +475,26 @@ def test_planning_prints_nothing() -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True
     )
     assert done.stdout == "" and done.stderr == "", done.stderr[:500]
+
+
+def test_the_best_of_several_arm_paths_is_the_fastest_of_their_seeds(scene: Scene) -> None:
+    """``tries=3`` plans the paths of seeds s, s + 1000 and s + 2000 (each as ``tries=1``
+    does) and keeps the one whose time-optimal motion is shortest."""
+    from mhandling.sim.motion.arm import RUN_SIMPLIFY, RUN_TRIES, TRY_SEED_STEP
+    from mhandling.sim.motion.timing import time_optimal
+
+    assert RUN_TRIES == 3 and RUN_SIMPLIFY == "full"
+    data = scene.data_at_home()
+
+    def duration(path: JointPath) -> float:
+        return time_optimal(path).duration
+
+    singles = [
+        plan_arm(scene, data, "KL", Q_B, q_start=Q_A, seed=7 + TRY_SEED_STEP * k, simplify="full")
+        for k in range(3)
+    ]
+    best = plan_arm(scene, data, "KL", Q_B, q_start=Q_A, seed=7, simplify="full", tries=3)
+    fastest = min(singles, key=duration)
+    assert np.array_equal(best.waypoints, fastest.waypoints)
+    assert duration(best) <= min(duration(p) for p in singles) + 1e-12
+    recheck_arm(scene.model, data, best)
