@@ -117,7 +117,7 @@ def bench_agreement(
 def agreement_table(rows: Sequence[Agreement]) -> Table:
     """The rows of :func:`bench_agreement` as a rich table."""
     mode = rows[0].mode if rows else Mode.KINEMATIC
-    table = Table(title=f"the expert's makespan [s], motion durations: abstract vs {mode}")
+    table = Table(title=f"the expert's makespan \\[s], motion durations: abstract vs {mode}")
     for col in ("env", "seed", "abstract", mode, "ratio", "end"):
         table.add_column(col, justify="left" if col in ("env", "end") else "right")
     for r in rows:
