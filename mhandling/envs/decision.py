@@ -226,6 +226,12 @@ class DecisionCore:
         self.free_at = np.zeros(tb.n_ee)
         self.free_ws = bound.home.copy()
         self.tracks = tb.movable & (bound.capacity == 1)
+        by_name = {e.name: e for e in bound.domain.end_effectors}
+        #: arms that draw back (EndEffector.draws_back): one taking an object that another
+        #: put down in its workspace travels there only once that one has let go
+        self.draws_back = np.array(
+            [n in by_name and by_name[n].draws_back for n in tb.en.end_effectors], dtype=bool
+        )
         self._queueable = tb.act_transition & self.tracks[tb.act_tgt_ee]
         self._not_tracks = np.repeat(~self.tracks[:, None], tb.n_ws, axis=1)
         # arrival time of each end-effector at each workspace once free (V3)
@@ -433,6 +439,8 @@ class DecisionCore:
                 self.arrive[e] = until + b.travel[e, tb.act_ws[k]]
                 if self.tracks[e] and self.count[e] == 0:
                     self._set_arrivals(e)
+                if self.draws_back[e] and not self.draws_back[tb.act_tgt_ee[k]]:
+                    self._after_put_down(e, int(tb.act_ws[k]), until)
             if self.state[i] == b.goal[i]:
                 self.delivered[i] = True
                 delivered += 1
@@ -450,6 +458,20 @@ class DecisionCore:
         if self.makespan is None and self.delivered.all():
             self.makespan = until
         return delivered
+
+    def _after_put_down(self, giver: int, w: int, t: float) -> None:
+        """Arm ``giver`` put an object down in workspace ``w`` at ``t`` [s]: the other free
+        arms that draw back arrive there no earlier than ``t`` plus their travel (the planner's
+        rule, :func:`~mhandling.planning.search.put_down_by_other`)."""
+        b = self.bound
+        assert b is not None
+        for j in np.flatnonzero(self.draws_back & (self.count == 0) & self.tracks):
+            if j == giver:
+                continue
+            later = t + b.travel[j, self.free_ws[j], w]
+            if later > self.arrive[j, w]:
+                self.arrive[j, w] = later
+                self._set_arrivals(int(j))
 
     # ---------------------------------------------------------------- reports
 
