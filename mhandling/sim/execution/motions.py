@@ -26,7 +26,7 @@ from mhandling.plans.plan import Action, Step
 from mhandling.sim.execution.retries import Attempt
 from mhandling.sim.execution.tasks import Task
 from mhandling.sim.execution.traffic import NUDGE, base_joints
-from mhandling.sim.motion.arm import RUN_SIMPLIFY, RUN_TRIES, plan_arm
+from mhandling.sim.motion.arm import PHYSICS_SIMPLIFY, RUN_SIMPLIFY, RUN_TRIES, plan_arm
 from mhandling.sim.motion.base import BaseValidity, plan_base
 from mhandling.sim.motion.errors import MotionError
 from mhandling.sim.motion.paths import JointPath, Trajectory
@@ -197,7 +197,7 @@ class Motions:
                 validity=validity,
                 seed=attempt.seed,
                 planner=attempt.arm_planner,
-                simplify=RUN_SIMPLIFY,
+                simplify=PHYSICS_SIMPLIFY if self.ex.world.mode == "physics" else RUN_SIMPLIFY,
                 tries=RUN_TRIES,
             )
             path = JointPath(joints, path.waypoints)
@@ -206,7 +206,10 @@ class Motions:
             path = JointPath(joints, np.vstack([q0, q1]))  # a nudge into place, no planning
         elif set(joints) == set(base_joints(a.ee)):
             q1 = np.array([q1[joints.index(j)] for j in base_joints(a.ee)])
-            view, exclude = self.ex.traffic.base_view(a.ee)
+            # the drive is planned with the arms on their way where they go (checked in time
+            # below); a robot giving way to it parks among the arms as they stand
+            view, exclude = self.ex.traffic.base_view(a.ee, arms_moving=True)
+            still = self.ex.traffic.base_view(a.ee)[0]
             if not a.loaded:  # the object it goes to take will sit on its tray
                 exclude = (*exclude, a.object)
             try:
@@ -217,7 +220,7 @@ class Motions:
                     raise
                 for other in idle:
                     try:
-                        t = max(t, self.ex.traffic.give_way(other, a, q1, view, exclude, t))
+                        t = max(t, self.ex.traffic.give_way(other, a, q1, still, exclude, t))
                     except MotionError as parking:
                         if not self.ex.traffic.idle(other):
                             raise e from None  # it waits on: the other may give way instead

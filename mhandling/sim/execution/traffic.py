@@ -193,13 +193,16 @@ class Traffic:
                 out.append((e, task))
         return sorted(out, key=lambda item: item[0])
 
-    def base_view(self, ee: str) -> tuple[mujoco.MjData, tuple[str, ...]]:
+    def base_view(
+        self, ee: str, arms_moving: bool = False
+    ) -> tuple[mujoco.MjData, tuple[str, ...]]:
         """Where the scene stands for planning a base motion of ``ee``, and what to leave
         out: another mobile robot stands where it is, or, driving, where its drive ends (the
-        timed check, :meth:`check_timed`, sees it on its way); an arm moving along a
-        trajectory (:meth:`arm_movers`) stands where its motion ends, with what it carries
-        (the drive is checked in time against its motion, :meth:`check_arm_timed`); the
-        objects on the trays of driving robots and of ``ee`` are left out."""
+        timed check, :meth:`check_timed`, sees it on its way); with ``arms_moving``, an arm
+        moving along a trajectory (:meth:`arm_movers`) stands where its motion ends, with what
+        it carries (the caller checks the drive in time against its motion,
+        :meth:`check_arm_timed`), else where it is now; the objects on the trays of driving
+        robots and of ``ee`` are left out."""
         exclude = [o for o, h in self.ex.world.holders.items() if h.ee == ee]
         probe = self._probe()
         for e, task in self.ex.running.items():
@@ -208,7 +211,7 @@ class Traffic:
             exclude += [o for o, h in self.ex.world.holders.items() if h.ee == e]
             at = task.traj.sample(task.traj.duration)
             probe.set_joints(task.qadr, at, np.zeros(len(at)))
-        for _, task in self.arm_movers(ee):
+        for _, task in self.arm_movers(ee) if arms_moving else ():
             assert task.traj is not None
             at = task.traj.sample(task.traj.duration)
             probe.set_joints(task.qadr, at, np.zeros(len(at)))

@@ -36,9 +36,14 @@ Planner = Literal["rrtconnect", "rrtstar"]
 
 #: paths the executor and the motion durations plan for one arm motion (``tries``) and how
 #: they simplify them: the best of a few fully simplified paths, so that a run's motion takes
-#: about what the plan's durations say whatever the motion planner's seed
+#: about what the plan's durations say whatever the motion planner's seed (fully simplified
+#: paths skim obstacles: in dynamics the tracking lag makes some touch by 0.2-0.8 mm)
 RUN_TRIES = 3
 RUN_SIMPLIFY: Literal["reduce", "full"] = "full"
+#: how the executor simplifies arm paths in dynamics (physics mode): OMPL's cheap reduction,
+#: whose paths keep more distance from what they pass (the plan's durations stay those of the
+#: fully simplified paths, so a physics run may take a little longer than planned)
+PHYSICS_SIMPLIFY: Literal["reduce", "full"] = "reduce"
 #: seed offset between the paths of one query (``tries``)
 TRY_SEED_STEP = 1000
 
