@@ -39,6 +39,13 @@ def _action(env: HandlingEnv, obj: str, source: str, target: str) -> int:
     )
 
 
+def test_motion_durations_mask_an_arc_whose_conversion_fails() -> None:
+    env = HandlingEnv("two_arms_two_mobiles", mode="kinematic")
+    env.reset(seed=0)
+    env.step(env.wait_action)  # the objects are released at 1 s
+    assert not env.action_masks()[_action(env, *BEHIND)]
+
+
 def test_a_single_step_blocked_by_objects_nobody_handles_fails_at_once() -> None:
     scene = build_scene(load_scenario(bundled_scenarios()["two_arms_two_mobiles"]))
     ex = Executor(scene, replan=False)

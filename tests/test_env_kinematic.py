@@ -9,7 +9,6 @@ import pytest
 import mhandling
 from mhandling.envs.handling import HandlingEnv, RandomFactoryEnv
 from mhandling.errors import EnvConfigError, ModeUnavailableError
-from mhandling.plans.plan import ActionType
 from mhandling.sim.execution.executor import POS_TOLERANCE
 
 
@@ -40,66 +39,6 @@ def test_started_arcs_run_in_mujoco_with_their_executed_durations() -> None:
     states = env.backend.executor.state
     for i, name in enumerate(env.enumeration.objects):
         assert states[name] == env.tables.state_of[core.state[i]]
-
-
-def test_a_taker_travels_inside_its_arc_in_the_simulated_modes() -> None:
-    # the executor runs the taker's empty travel as the arc's approach: the mask does not wait
-    # for it as well (abstract mode counts it before the arc, the travel rule V3)
-    first = ("object1", "table_left/bottom@left_table", "KL/top@left_table")
-    abstract = HandlingEnv("two_arms_two_mobiles", durations="motion")
-    kinematic = HandlingEnv("two_arms_two_mobiles", mode="kinematic")
-    for env in (abstract, kinematic):
-        env.reset(seed=0)
-    k = _arc(kinematic, *first)
-    travel = abstract.core.arrive[abstract.tables.ee_index["KL"], abstract.tables.act_ws[k]]
-    assert abstract.core.t < travel
-    assert not abstract.action_masks()[k]
-    assert kinematic.action_masks()[k]
-    t0 = kinematic.core.t
-    kinematic.step(k)
-    while kinematic.core.moving.any():
-        kinematic.step(kinematic.wait_action)
-    handling = float(kinematic.core.bound.duration[k])
-    assert kinematic.core.history[0].end - t0 > handling + 0.5 * (travel - t0)
-
-
-def test_a_mobile_taker_moves_in_while_its_object_is_still_on_its_way() -> None:
-    # object1's first arcs: the left arm takes it, carries it to the exchange area; M1 takes
-    # it there. Chosen while the arm still carries it, M1 drives in at once
-    env = HandlingEnv("two_arms_two_mobiles", mode="kinematic")
-    env.reset(seed=0)
-    grasp = _arc(env, "object1", "table_left/bottom@left_table", "KL/top@left_table")
-    carry = _arc(env, "object1", "KL/top@left_table", "KL/top@left_exchange")
-    hand = _arc(env, "object1", "KL/top@left_exchange", "M1/bottom@left_exchange")
-    env.step(grasp)
-    while env.core.moving.any():
-        env.step(env.wait_action)
-    assert not env.action_masks()[hand]  # not before the arc that brings the object there
-    env.step(carry)
-    assert env.core.queue_mask()[hand] and env.action_masks()[hand]
-    chosen = env.core.t
-    env.step(hand)
-    assert env.core.queued[0] == hand and env.core.running[0] == carry
-    ex = env.backend.executor
-    assert "M1" in ex.busy()  # M1's drive in is dispatched now
-    assert not env.action_masks()[hand]  # one queued arc per object
-    while env.core.n_steps[0] < 3:
-        env.step(env.wait_action)
-    carried, handed = env.core.history[1], env.core.history[2]
-    assert (handed.action, handed.start) == (hand, chosen)
-    assert handed.end > carried.end  # the transfer after the arm has brought the object
-    drive = next(x for x in ex.actions if x.action.ee == "M1" and x.action.type is ActionType.MOVE)
-    assert drive.start < carried.end  # M1 drove in while the arm still carried the object
-    assert ex.report().collisions == ()
-
-
-def _arc(env: HandlingEnv, obj: str, source: str, target: str) -> int:
-    en = env.enumeration
-    return next(
-        k
-        for k, (i, s, t) in enumerate(en.arcs)
-        if en.objects[i] == obj and str(s) == source and str(t) == target
-    )
 
 
 def test_a_failed_motion_leaves_the_object_where_it_was() -> None:

@@ -98,24 +98,6 @@ def bench_env_cmd(
     bench_env(env_ids_of(env) if env else None, seconds=seconds, seed=seed, console=console)
 
 
-@bench_app.command("agreement")
-def bench_agreement_cmd(
-    env: Annotated[
-        list[str] | None,
-        typer.Argument(help="Environment names, e.g. DualArmTable (default: five with a scene)."),
-    ] = None,
-    seeds: Annotated[int, typer.Option(min=1, help="Episode seeds 0 .. SEEDS-1.")] = 3,
-    mode: Annotated[str, typer.Option(help="kinematic or physics.")] = "kinematic",
-) -> None:
-    """The expert's makespan in abstract mode and in a simulated mode, with the same (motion)
-    durations, per environment and seed: whether the environments agree with the simulator."""
-    from mhandling.bench.agreement import DEFAULT_ENVS, bench_agreement
-    from mhandling.options import RUN_MODES, Mode
-
-    check_choice(mode, Mode, "--mode", RUN_MODES)
-    bench_agreement(env or DEFAULT_ENVS, seeds=range(seeds), mode=mode, console=console)
-
-
 @bench_app.command("quality")
 def bench_quality_cmd(
     search_time: Annotated[

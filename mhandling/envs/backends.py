@@ -19,18 +19,13 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 from mhandling.envs.decision import Bound, Tables
 from mhandling.errors import EnvConfigError, ModeUnavailableError
-from mhandling.options import TIME_TOL
 
 if TYPE_CHECKING:
     from mhandling.io.scenario import Scenario
 
 
-#: a mobile robot that could not move in (:meth:`KinematicBackend._move_in`) tries again
-#: this long [s] after
-MOVE_IN_RETRY = 0.5
-
-#: ``(object index, action, end [s], ok, why not)`` of an arc that ended
-Ended = tuple[int, int, float, bool, str]
+#: ``(object index, end [s], ok, why not)`` of an arc that ended
+Ended = tuple[int, float, bool, str]
 
 
 class Backend(Protocol):
@@ -44,12 +39,7 @@ class Backend(Protocol):
 
     def start(self, action: int, now: float) -> float:
         """Start arc action ``action`` at ``now`` [s]; return the time [s] it ends (``inf``
-        when not known before it ends). Untimed backends also start an arc queued after its
-        object's running one (:meth:`DecisionCore.queue_mask
-        <mhandling.envs.decision.DecisionCore.queue_mask>`): its taker moves in now."""
-
-    def drop(self, action: int) -> None:
-        """Drop queued arc ``action`` (its object's running arc failed; untimed backends)."""
+        when not known before it ends)."""
 
     def blocked(self) -> set[int]:
         """End-effector indices busy in the backend beyond the decision rules."""
@@ -83,9 +73,6 @@ class AbstractBackend:
 
     def blocked(self) -> set[int]:
         return set()
-
-    def drop(self, action: int) -> None:
-        raise NotImplementedError("a timed backend queues no arcs")
 
     def advance(self, until: float) -> tuple[float, list[Ended]]:
         raise NotImplementedError("a timed backend knows its ends at start")
@@ -156,30 +143,11 @@ class KinematicBackend:
             self.domain = self.motion.apply(self.domain)
         tb = tables
         self._ees = [{int(tb.act_src_ee[k]), int(tb.act_tgt_ee[k])} for k in range(tb.en.n_arcs)]
-        ees = self.scene.end_effectors
-        #: per mobile robot, the grasp transitions it takes an object in
-        self._takes = {
-            e: [k for k in range(tb.en.n_arcs) if tb.act_transition[k] and tb.act_tgt_ee[k] == i]
-            for i, e in enumerate(tb.en.end_effectors)
-            if e in ees and ees[e].kind == "mobile"
-        }
 
     def reset(self, bound: Bound, seed: int) -> None:
-        from mhandling.planning.graph import SearchGraph
         from mhandling.sim.execution.executor import Executor
 
         self._bound = bound
-        self._refused: list[Ended] = []
-        self._move_in_at: dict[str, float] = {}  #: a mobile robot's next try to move in [s]
-        tb = self.tables
-        graphs = [SearchGraph(o) for o in bound.domain.objects]
-        #: per action, whether its arc lies on a shortest path of its object to its goal
-        self._onward = [
-            bool(bound.present[k])
-            and float(bound.duration[k]) + graphs[i].static_cost(t)
-            <= graphs[i].static_cost(s) + 1e-6
-            for k, (i, s, t) in enumerate(tb.en.arcs)
-        ]
         self.executor = Executor(
             self.scene,
             dt=self.dt,
@@ -201,44 +169,8 @@ class KinematicBackend:
         assert self._bound is not None, "reset() first"
         i, source, target = tb.en.arcs[action]
         duration = float(self._bound.duration[action])
-        from mhandling.sim.execution.tasks import ExecutionError
-
-        obj = tb.en.objects[i]
-        try:
-            self.executor.start_step(obj, Step(source, target, now, now + duration))
-        except ExecutionError as exc:
-            if self.executor.state.get(obj) == source:
-                raise
-            # queued after a running step that has already failed (reported next): refused
-            self._refused.append((i, action, now, False, str(exc)))
-        self._move_in()
+        self.executor.start_step(tb.en.objects[i], Step(source, target, now, now + duration))
         return math.inf
-
-    def _move_in(self) -> None:
-        """Each idle, empty mobile robot with one workspace left where it takes objects on
-        their way to their goals drives there at once (its empty travel right after it let
-        go, as the decision process counts it, rule V3), by :meth:`Executor.move_in
-        <mhandling.sim.execution.executor.Executor.move_in>`, planned as its approach for the
-        first object left in the queue. An arc is on an object's way when it lies on a
-        shortest path from its source state to the goal (:attr:`_onward`)."""
-        from mhandling.plans.plan import Step
-
-        ex, tb, b = self.executor, self.tables, self._bound
-        assert b is not None
-        left = [ex.state[name] != b.domain.objects[i].goal for i, name in enumerate(tb.en.objects)]
-        for ee, takes in self._takes.items():
-            if self._move_in_at.get(ee, -1.0) > ex.t + TIME_TOL or not ex.traffic.idle(ee):
-                continue
-            ks = [k for k in takes if self._onward[k] and left[tb.act_obj[k]]]
-            if len({int(tb.act_ws[k]) for k in ks}) != 1:
-                continue
-            i, source, target = tb.en.arcs[ks[0]]
-            if not ex.move_in(ee, tb.en.objects[i], Step(source, target, ex.t, ex.t)):
-                self._move_in_at[ee] = ex.t + MOVE_IN_RETRY  # planned in vain: not at once
-
-    def drop(self, action: int) -> None:
-        i, source, target = self.tables.en.arcs[action]
-        self.executor.drop_step(self.tables.en.objects[i], source, target)
 
     def blocked(self) -> set[int]:
         index = self.tables.ee_index
@@ -255,19 +187,7 @@ class KinematicBackend:
         frees = [ex.busy_until(e) for e in ex.busy()]
         until = min([until, *(f for f in frees if f > ex.t)])
         done = ex.run_until_step_done(until)  # nothing running: the clock goes to ``until``
-        self._move_in()
-        arc = self.tables.arc_index
-        refused, self._refused = self._refused, []
-        return ex.t, [  # the refused after: dropped with the failed step they follow
-            (
-                index[d.object],
-                arc[(index[d.object], d.step.source, d.step.target)],
-                float(d.step.end),
-                d.ok,
-                d.failure,
-            )
-            for d in done
-        ] + refused
+        return ex.t, [(index[d.object], float(d.step.end), d.ok, d.failure) for d in done]
 
     def checker(self) -> Any:
         if self._checker is None:

@@ -198,15 +198,10 @@ class DecisionCore:
     is cached until the state changes.
     """
 
-    def __init__(self, tables: Tables, *, travel_in_arc: bool = False) -> None:
+    def __init__(self, tables: Tables) -> None:
         self.tb = tables
         self.bound: Bound | None = None
         self.t = 0.0
-        #: the backend runs a taker's empty travel as part of the arc (the simulated modes):
-        #: a free end-effector may take an object at once, wherever it is (rule V3 holds in
-        #: the executed motions, not in the mask), and a movable one may be sent ahead to an
-        #: object still on its way (:meth:`queue_mask`)
-        self.travel_in_arc = travel_in_arc
 
     # ---------------------------------------------------------------- episode
 
@@ -218,9 +213,6 @@ class DecisionCore:
         self.moving = np.zeros(tb.n_obj, dtype=bool)
         self.end = np.zeros(tb.n_obj)
         self.running = [-1] * tb.n_obj
-        #: per object, the arc queued after its running one (-1: none) and when it was chosen
-        self.queued = np.full(tb.n_obj, -1, dtype=np.int64)
-        self.queued_at = np.zeros(tb.n_obj)
         self.delivered = self.state == bound.goal
         self.count = np.bincount(tb.state_ee[self.state], minlength=tb.n_ee).astype(np.int64)
         self.free_at = np.zeros(tb.n_ee)
@@ -232,7 +224,6 @@ class DecisionCore:
         self.draws_back = np.array(
             [n in by_name and by_name[n].draws_back for n in tb.en.end_effectors], dtype=bool
         )
-        self._queueable = tb.act_transition & self.tracks[tb.act_tgt_ee]
         self._not_tracks = np.repeat(~self.tracks[:, None], tb.n_ws, axis=1)
         # arrival time of each end-effector at each workspace once free (V3)
         self.arrive = bound.travel[np.arange(tb.n_ee), self.free_ws, :].copy()
@@ -272,40 +263,17 @@ class DecisionCore:
         assert b is not None
         tb = self.tb
         ok = self._ready[: tb.n_ee * tb.n_ws].reshape(tb.n_ee, tb.n_ws)  # a view, never pickled
-        if self.travel_in_arc:
-            ok[:] = True
-        else:
-            np.less_equal(self.arrive, self.t + TIME_TOL, out=ok)
-            ok |= self._not_tracks
+        np.less_equal(self.arrive, self.t + TIME_TOL, out=ok)
+        ok |= self._not_tracks
         ok &= (self.count < b.capacity)[:, None]
         return self._ready
 
     def arc_mask(self) -> np.ndarray:
-        """Booleans per arc action: may it start now (or be queued, :meth:`queue_mask`)?"""
+        """Booleans per arc action: may it start now?"""
         tb = self.tb
         b = self.bound
         assert b is not None
-        mask = self.startable[b.source] & self.ready()[tb.act_ready]
-        if self.travel_in_arc:
-            mask |= self.queue_mask()
-        return mask
-
-    def queue_mask(self) -> np.ndarray:
-        """Booleans per arc action: may it be queued now? (the simulated modes only): a grasp
-        transition whose taker is a movable end-effector of capacity one with room, out of the
-        state that its object's running arc leads to, when the object has no arc queued yet.
-        The taker is reserved at once and moves in while the object is still on its way; the
-        arc runs when the running one ends."""
-        tb = self.tb
-        b = self.bound
-        assert b is not None
-        if not self.travel_in_arc:
-            return np.zeros(tb.en.n_arcs, dtype=bool)
-        after = np.zeros(tb.n_states + 1, dtype=bool)
-        for i in np.flatnonzero(self.moving & (self.queued < 0)):
-            after[tb.act_tgt[self.running[i]]] = True
-        after[b.goal] = False
-        return after[b.source] & self._queueable & self.ready()[tb.act_ready]
+        return self.startable[b.source] & self.ready()[tb.act_ready]
 
     def can_start(self, k: int) -> bool:
         """Whether arc action ``k`` may start now (the rule of :meth:`arc_mask`, one action)."""
@@ -313,15 +281,13 @@ class DecisionCore:
         b = self.bound
         assert b is not None
         if not self.startable[b.source[k]]:
-            return bool(self.queue_mask()[k])
+            return False
         if not tb.act_transition[k]:
             return True
         e = tb.act_tgt_ee[k]
         if self.count[e] >= b.capacity[e]:
             return False
-        if self.travel_in_arc or not self.tracks[e]:
-            return True
-        return bool(self.arrive[e, tb.act_ws[k]] <= self.t + TIME_TOL)
+        return not self.tracks[e] or bool(self.arrive[e, tb.act_ws[k]] <= self.t + TIME_TOL)
 
     def next_event(self) -> float:
         """Time [s] of the next event after now, ``inf`` when none is pending."""
@@ -331,7 +297,7 @@ class DecisionCore:
         nxt = min(self._ends.values(), default=math.inf)
         if self._releases:
             nxt = min(nxt, self._releases[0][0])
-        for arrivals in () if self.travel_in_arc else self._arrivals.values():
+        for arrivals in self._arrivals.values():
             k = bisect.bisect_right(arrivals, t)
             if k < len(arrivals) and arrivals[k] < nxt:
                 nxt = arrivals[k]
@@ -344,40 +310,18 @@ class DecisionCore:
         """Start arc action ``k`` now; it ends at ``end`` [s] (from the backend)."""
         tb = self.tb
         i = int(tb.act_obj[k])
-        if self.moving[i]:  # queued after the running arc: the taker is reserved now
-            self.queued[i] = k
-            self.queued_at[i] = self.t
-            self._reserve(int(tb.act_tgt_ee[k]))
-            return
         self.moving[i] = True
         self.end[i] = end
         self._ends[i] = end
         self.running[i] = k
         self.startable[self.state[i]] = False
         if tb.act_transition[k]:
-            self._reserve(int(tb.act_tgt_ee[k]))
+            e = int(tb.act_tgt_ee[k])
+            self.count[e] += 1
+            self._arrivals.pop(e, None)
         self._hist[i] = len(self.history)
         self.history.append(Executed(k, i, self.t, end))
         self._next = None
-
-    def _reserve(self, e: int) -> None:
-        self.count[e] += 1
-        self._arrivals.pop(e, None)
-        self._next = None
-
-    def unqueue(self, i: int) -> int:
-        """Drop the arc queued for object ``i`` (its taker is free again); return it (-1:
-        none)."""
-        k = int(self.queued[i])
-        if k < 0:
-            return k
-        self.queued[i] = -1
-        e = int(self.tb.act_tgt_ee[k])
-        self.count[e] -= 1
-        if self.tracks[e] and self.count[e] == 0:
-            self._set_arrivals(e)
-        self._next = None
-        return k
 
     def set_end(self, i: int, end: float) -> None:
         """The running arc of object ``i`` ends at ``end`` [s] (for backends that learn the
@@ -444,15 +388,6 @@ class DecisionCore:
             if self.state[i] == b.goal[i]:
                 self.delivered[i] = True
                 delivered += 1
-            elif self.queued[i] >= 0:  # the queued arc runs now, its taker reserved
-                q = int(self.queued[i])
-                self.queued[i] = -1
-                self.moving[i] = True
-                self.running[i] = q
-                self.end[i] = math.inf
-                self._ends[i] = math.inf
-                self._hist[i] = len(self.history)
-                self.history.append(Executed(q, i, float(self.queued_at[i]), math.inf))
             else:
                 self.startable[self.state[i]] = True
         if self.makespan is None and self.delivered.all():

@@ -214,7 +214,6 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             source=self.source,
             durations=self.durations,
         )
-        self.core.travel_in_arc = not self.backend.timed
 
     def _motion_domain(self, domain: Domain) -> Domain:
         """``domain`` with the motion durations of the scenario's scene, without the arcs the
@@ -323,9 +322,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             if busy:
                 tb = self.tables
                 ids = list(busy)
-                # a queued arc's giver is busy with its object's running arc
-                giver = np.isin(tb.act_src_ee, ids) & ~self.core.queue_mask()
-                arcs &= ~(giver | np.isin(tb.act_tgt_ee, ids))
+                arcs &= ~(np.isin(tb.act_src_ee, ids) | np.isin(tb.act_tgt_ee, ids))
             if self._failed_arcs:
                 arcs[list(self._failed_arcs)] = False
         return np.append(arcs, self._wait_possible() or not arcs.any())
@@ -341,10 +338,7 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             return False
         busy = self.backend.blocked()
         tb = self.tables
-        ees = {int(tb.act_tgt_ee[a])}
-        if not self.core.moving[tb.act_obj[a]]:  # a queued arc's giver is busy with its object
-            ees.add(int(tb.act_src_ee[a]))
-        return bool(busy) and bool(ees & busy)
+        return bool(busy) and bool({int(tb.act_src_ee[a]), int(tb.act_tgt_ee[a])} & busy)
 
     def _end(self, terminated: bool, stuck: bool) -> str:
         """Why the episode ends now (a key of :data:`ENDS`)."""
@@ -368,25 +362,17 @@ class HandlingEnv(gym.Env[np.ndarray, np.int64], EzPickle):
             return None
         until = min(core.next_event(), self.time_limit)
         t, ended = self.backend.advance(until)
-        if any(ok for _, _, _, ok, _ in ended):
+        if any(ok for _, _, ok, _ in ended):
             self._failed_arcs.clear()  # the scene changed: every arc may be tried again
-        for i, k, end, ok, why in ended:
-            if k != core.running[i] and k != core.queued[i]:
-                continue  # a queued arc dropped with the running one that failed
+        for i, end, ok, why in ended:
             if ok:
                 core.set_end(i, end)
-                continue
-            _, src, tgt = self.enumeration.arcs[k]
-            text = f"{self.enumeration.objects[i]}: {src} -> {tgt}: {why}"
-            self._failed_arcs[k] = text
-            failed.append(text)
-            if k == core.queued[i]:
-                core.unqueue(i)
-                continue
-            queued = core.unqueue(i)
-            if queued >= 0:  # the object stays where it was: its queued arc is dropped too
-                self.backend.drop(queued)
-            core.abort(i)
+            else:
+                _, src, tgt = self.enumeration.arcs[core.running[i]]
+                text = f"{self.enumeration.objects[i]}: {src} -> {tgt}: {why}"
+                self._failed_arcs[int(core.running[i])] = text
+                failed.append(text)
+                core.abort(i)
         return max(t, core.t)
 
     def render(self) -> np.ndarray | None:

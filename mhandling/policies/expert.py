@@ -79,36 +79,14 @@ class ExpertPolicy:
         if p == len(seq):
             return int(base.wait_action)
         start, i, k, action = seq[p]
+        if core.moving[i] or k != core.n_steps[i]:
+            return int(base.wait_action)
         if base.backend.timed:
-            if core.moving[i] or k != core.n_steps[i]:
-                return int(base.wait_action)
             return action if start <= core.t + TIME_TOL else int(base.wait_action)
-        return self._timeline_action(base, p)
-
-    def _timeline_action(self, base: Any, first: int) -> int:
-        """The simulated modes: the earliest planned step from ``first`` on that may start
-        now, as the executor's timeline dispatch starts them: its object's previous steps
-        done, every earlier planned step of its end-effectors started, the mask allowing it
-        (a step that failed at this instant waits for the next one)."""
-        core, tb = base.core, base.tables
-        seq = self._sequence
-        mask = base.action_masks()
-        claimed: set[int] = set()  # end-effectors of earlier steps not started yet
-        for p in range(first, len(seq)):
-            _, i, k, action = seq[p]
-            ees = {int(tb.act_src_ee[action]), int(tb.act_tgt_ee[action])}
-            queued = core.queued[i] >= 0
-            started = k < core.n_steps[i] + core.moving[i] + queued
-            if not started:
-                # its object's next step, or the one after its running step (queued: the
-                # taker moves in early)
-                nxt = k == core.n_steps[i] + core.moving[i] and not queued
-                free = not (ees & claimed) and nxt
-                claimed |= ees
-                if free and mask[action] and self._issued != (p, core.t):
-                    self._issued = (p, core.t)
-                    return int(action)
-        return int(base.wait_action)
+        if self._issued == (p, core.t) or not base.action_masks()[action]:
+            return int(base.wait_action)  # not allowed, or failed at this instant: wait first
+        self._issued = (p, core.t)
+        return action
 
     def predict(
         self,

@@ -230,8 +230,7 @@ class Dispatcher:
             for x in [x for x in q if x.direct and x.action.object == obj and x.k == k]:
                 q.remove(x)
         self.streams = [
-            deque(c for c in s if not any(x.action.object == obj and x.k == k for x in c))
-            for s in self.streams
+            deque(c for c in s if not any(x.action.object == obj for x in c)) for s in self.streams
         ]
 
     def clear(self) -> None:

@@ -231,16 +231,11 @@ class Executor:
         """Start ``step`` of ``obj`` now: its approach moves, then its transfer (or its loaded
         move). Its end is reported by :meth:`run_until_step_done`.
 
-        A grasp transition out of the state that ``obj``'s running step leads to follows that
-        step: its taker's empty move starts now (when the taker is free), the rest once the
-        running step is done.
-
         Raises:
-            ExecutionError: The step does not leave the object's current state (nor follows
-                its running step), or an end-effector it needs is busy.
+            ExecutionError: The step does not leave the object's current state, or an
+                end-effector it needs is busy.
         """
-        follows = self.state.get(obj) != step.source and self._follows(obj, step)
-        if self.state.get(obj) != step.source and not follows:
+        if self.state.get(obj) != step.source:
             raise ExecutionError(
                 f"{obj} is in state {self.state.get(obj)}, not {step.source}: cannot start "
                 f"{step.source} -> {step.target}"
@@ -248,54 +243,14 @@ class Executor:
         steps = self.steps.setdefault(obj, [])
         k = len(steps)
         timed = replace(step, start=self.t, end=self.t + (step.end - step.start))
-        approach, transfer = step_actions(self.domain, obj, [*steps, timed], k, alone=True)
-        own: set[str] = set()  # the end-effectors of the running step it follows
-        if follows:
-            taker = step.target.ee
-            moves_in = tuple(a for a in approach if a.ee == taker)
-            rest = tuple(a for a in approach if a.ee != taker)
-            cmds = [c for c in (moves_in, rest, transfer) if c]
-            own = {steps[-1].source.ee, steps[-1].target.ee} - {taker}
-        else:
-            cmds = [c for c in (approach, transfer) if c]
-        busy = sorted(({a.ee for c in cmds for a in c} - own) & self._busy())
+        cmds = [c for c in step_actions(self.domain, obj, [*steps, timed], k, alone=True) if c]
+        busy = sorted({a.ee for c in cmds for a in c} & self._busy())
         if busy:
             raise ExecutionError(f"{obj}: {', '.join(busy)} busy at {self.t:.2f} s")
         steps.append(timed)
-        if not follows:
-            self.progress_k[obj] = k
+        self.progress_k[obj] = k
         self.dispatcher.add_step(cmds)
         self._settle_instant()
-
-    def _follows(self, obj: str, step: Step) -> bool:
-        """Whether ``step`` may follow the running step of ``obj`` (:meth:`start_step`)."""
-        steps = self.steps.get(obj)
-        return (
-            bool(steps)
-            and step.is_transition
-            and obj not in self.failed
-            and obj in self._handled()
-            and self.progress_k.get(obj) == len(steps) - 1  # type: ignore[arg-type]
-            and steps[-1].target == step.source  # type: ignore[index]
-        )
-
-    def move_in(self, ee: str, obj: str, step: Step) -> bool:
-        """Send mobile robot ``ee``, idle and empty, to where it takes ``obj`` in ``step``
-        before that step starts (:meth:`Traffic.move_in
-        <mhandling.sim.execution.traffic.Traffic.move_in>`); whether it was sent."""
-        sent = self.traffic.move_in(ee, obj, step)
-        if sent:
-            self._settle_instant()
-        return sent
-
-    def drop_step(self, obj: str, source: State, target: State) -> None:
-        """Drop what has not started of ``obj``'s latest step ``source -> target`` started by
-        itself (it followed a step that failed)."""
-        steps = self.steps.get(obj, [])
-        for k in range(len(steps) - 1, -1, -1):
-            if (steps[k].source, steps[k].target) == (source, target):
-                self.dispatcher.drop_step(obj, k)
-                return
 
     def run_until_step_done(self, until: float = math.inf) -> list[StepDone]:
         """Simulate until at least one started step has ended (or nothing runs, or ``until``

@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 
 from mhandling.options import TIME_TOL, Dispatch
-from mhandling.plans.plan import Action, ActionType, Step
+from mhandling.plans.plan import Action, ActionType
 from mhandling.sim.execution.report import ParkingMove
 from mhandling.sim.execution.tasks import Task
 from mhandling.sim.kinematics.ik import PENETRATION as MOTION_PENETRATION
@@ -586,45 +586,6 @@ class Traffic:
         )
         self.parking.append(move)
         self.ex._say(f"stage {move}")
-        return True
-
-    def move_in(self, ee: str, obj: str, step: Step) -> bool:
-        """Send mobile robot ``ee``, idle and empty, to where it takes ``obj`` in ``step`` (a
-        grasp transition not started yet) when its base is elsewhere: a move in no plan, like
-        parking, planned and timed as its approach would be (the objects on trays left out,
-        ``obj`` too). Whether it was sent (not when the way or the goal is taken for now)."""
-        if not self.idle(ee) or any(h.ee == ee for h in self.ex.world.holders.values()):
-            return False
-        conv = self.ex.where.convert(obj, step)
-        if not conv.ok:
-            return False
-        try:
-            cfg = conv.config(ee)
-        except KeyError:
-            return False
-        joints = tuple(base_joints(ee))
-        if not set(joints) <= set(cfg.joints):
-            return False
-        goal = np.array([cfg.q[list(cfg.joints).index(j)] for j in joints], dtype=float)
-        qadr = self.ex.motions.qadr(joints)
-        q0 = self.ex.world.joint_positions(qadr)
-        goal[2] = q0[2] + math.remainder(goal[2] - q0[2], 2 * math.pi)
-        if float(np.max(np.abs(goal - q0))) < NUDGE:
-            return False
-        view, exclude = self.base_view(ee)
-        exclude = (*exclude, obj)
-        try:
-            path = self.ex.motions.plan_drive(view, ee, goal, self.ex.seed, exclude)
-            floor = BaseValidity(self.ex.scene, view, ee, exclude=exclude)
-            traj = time_optimal(path, valid=floor.segment_ok)
-            self.check_timed(ee, traj, self.ex.t)
-        except MotionError:
-            return False
-        t = self.ex.t
-        own = Action(ActionType.MOVE, ee, "", "", t, t)  # in no plan
-        along = self.ex.motions.qadr(tuple(path.joints))
-        self.ex.running[ee] = Task(own, -1, t, traj.duration, traj, along, parking=True)
-        self.ex._say(f"move in {ee} to {step.source.workspace}")
         return True
 
     def _parking_area(
