@@ -209,7 +209,6 @@ class Motions:
             # the drive is planned with the arms on their way where they go (checked in time
             # below); a robot giving way to it parks among the arms as they stand
             view, exclude = self.ex.traffic.base_view(a.ee, arms_moving=True)
-            still = self.ex.traffic.base_view(a.ee)[0]
             if not a.loaded:  # the object it goes to take will sit on its tray
                 exclude = (*exclude, a.object)
             try:
@@ -218,6 +217,7 @@ class Motions:
                 idle = self.ex.traffic.idle_blockers(a.ee, e)
                 if not idle:
                     raise
+                still = self.ex.traffic.base_view(a.ee)[0]  # only when a robot gives way
                 for other in idle:
                     try:
                         t = max(t, self.ex.traffic.give_way(other, a, q1, still, exclude, t))
